@@ -1,0 +1,224 @@
+"""One typed, validated configuration; presets and ``--set`` override it strictly.
+
+Units: large-drop diameter D = relative speed U = liquid density rho_L = 1 (paper eqs. 1-5).
+Every key has a documented default, unit and allowed range; unknown keys fail with a hint.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+
+class ConfigError(ValueError):
+    """Bad user input: the message names the field and what is allowed (one line)."""
+
+
+def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
+       choices: tuple[str, ...] | None = None, lo_open: bool = False, hi_open: bool = False):
+    return field(default=default, metadata=dict(doc=doc, lo=lo, hi=hi, choices=choices,
+                                                lo_open=lo_open, hi_open=hi_open))
+
+
+CASES = ("collision", "drop", "square")
+
+
+@dataclass(frozen=True)
+class Config:
+    # --- what is simulated -------------------------------------------------------------------
+    case: str = _f("collision", "initial layout: two drops, one drop, or a square drop",
+                   choices=CASES)
+    description: str = _f("", "one line saying what this run shows")
+    we: float = _f(30.0, "Weber number rho_L d_s u^2 / sigma (sigma = delta/we)", 0.0, 1e6,
+                   lo_open=True)
+    x: float = _f(0.0, "impact parameter 2X/(d_l+d_s)", 0.0, 1.0, hi_open=True)
+    delta: float = _f(1.0, "size ratio d_s/d_l", 0.0, 1.0, lo_open=True)
+    re: float = _f(0.0, "Reynolds number rho_L d_l u / mu_L; 0 = from oh", 0.0, 1e7)
+    oh: float = _f(3.7e-3, "Ohnesorge number mu_L/sqrt(rho_L sigma d_s) used when re = 0 "
+                   "(3.7e-3: a 1 mm water drop)", 0.0, 10.0, lo_open=True)
+    rho_ratio: float = _f(1.2 / 998.0, "gas/liquid density ratio (water/air)", 0.0, 1.0,
+                          lo_open=True)
+    mu_ratio: float = _f(1.8e-5 / 1.0e-3, "gas/liquid viscosity ratio (water/air)", 0.0, 1e3,
+                         lo_open=True)
+    gap: float = _f(0.3, "initial gap between the drops' surfaces [D]", 0.0, 10.0)
+    box: tuple[float, float] = _f((8.0, 5.0), "periodic box size (Lx, Ly) [D]")
+    drop_velocity: tuple[float, float] = _f((0.0, 0.0), "case=drop: drop velocity [U]")
+    mode2: float = _f(0.0, "case=drop: amplitude A of the mode-2 velocity u = A (x, -y) [U/D]",
+                      -10.0, 10.0)
+    t_end: float = _f(6.0, "simulated end time [D/U]", 0.0, 1e6, lo_open=True)
+    # --- resolution and numerics -------------------------------------------------------------
+    resolution: int = _f(20, "particles per large-drop diameter", 6, 2000)
+    h_factor: float = _f(1.3, "smoothing length h = h_factor * spacing", 1.0, 2.0)
+    c_sound: float = _f(10.0, "sound speed, equal in both phases [U]", 1.0, 1e4)
+    cfl_outer: float = _f(0.1, "outer (advection) step Dt = cfl_outer h / v_max", 0.0, 1.0,
+                          lo_open=True)
+    cfl_acoustic: float = _f(0.6, "acoustic step dt = cfl_acoustic h / max(c+|u|, c_capillary)",
+                             0.0, 2.0, lo_open=True)
+    skin: float = _f(0.2, "neighbour-cell margin as a fraction of the support 2h", 0.0, 1.0)
+    # --- physics terms, selectable by name ----------------------------------------------------
+    pressure: str = _f("riemann", "pressure force: Riemann interface pressure (SPHinXsys) or "
+                       "Hu-Adams inter-particle-averaged pressure", choices=("riemann", "hu-adams"))
+    dissipation: str = _f("riemann", "numerical dissipation: Riemann (SPHinXsys) or the "
+                          "paper's Monaghan artificial viscosity (eqs. 17-18)",
+                          choices=("riemann", "monaghan", "none"))
+    density: str = _f("reinit", "density: re-initialised by kernel sum every outer step "
+                      "(volume weighted) or continuity only", choices=("reinit", "continuity"))
+    viscosity: str = _f("morris", "physical viscosity", choices=("morris", "none"))
+    surface_tension: str = _f("csf", "surface tension: CSF (paper eq. 11/16)",
+                              choices=("csf", "none"))
+    curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
+    shift: float = _f(0.4, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
+                      0.0, 2.0)
+    alpha_liquid: float = _f(0.01, "Monaghan alpha, liquid pairs (paper)", 0.0, 10.0)
+    beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
+    alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)
+    beta_gas: float = _f(0.2, "Monaghan beta, gas pairs (paper)", 0.0, 10.0)
+
+    # --- derived numbers (units D = U = rho_L = 1) --------------------------------------------
+    @property
+    def sigma(self) -> float:
+        """Surface tension sigma = delta / We (We uses the small diameter, paper eq. 2)."""
+        return self.delta / self.we if self.surface_tension != "none" else 0.0
+
+    @property
+    def reynolds(self) -> float:
+        """Re = rho_L d_l u / mu_L, from oh when re = 0: Re = sqrt(We/delta)/Oh."""
+        return self.re if self.re > 0 else math.sqrt(self.we / self.delta) / self.oh
+
+    @property
+    def mu_liquid(self) -> float:
+        return 1.0 / self.reynolds
+
+    @property
+    def mu_gas(self) -> float:
+        return self.mu_liquid * self.mu_ratio
+
+    @property
+    def rho_gas(self) -> float:
+        return self.rho_ratio
+
+    @property
+    def dx(self) -> float:
+        """Particle spacing [D]."""
+        return 1.0 / self.resolution
+
+    @property
+    def h(self) -> float:
+        """Smoothing length of the finest particles [D]."""
+        return self.h_factor * self.dx
+
+
+def _check(cfg: Config) -> None:
+    for f in fields(cfg):
+        md, v = f.metadata, getattr(cfg, f.name)
+        if md.get("choices") and v not in md["choices"]:
+            raise ConfigError(f"{f.name}: must be one of {', '.join(md['choices'])}, got {v!r}")
+        lo, hi = md.get("lo"), md.get("hi")
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and (lo is not None):
+            bad_lo = v <= lo if md["lo_open"] else v < lo
+            bad_hi = v >= hi if md["hi_open"] else v > hi
+            if bad_lo or bad_hi or not math.isfinite(v):
+                lb = "(" if md["lo_open"] else "["
+                rb = ")" if md["hi_open"] else "]"
+                raise ConfigError(f"{f.name}: must be in {lb}{lo:g}, {hi:g}{rb}, got {v!r}")
+    bx, by = cfg.box
+    if not (bx > 0 and by > 0):
+        raise ConfigError(f"box: both sides must be positive, got {cfg.box!r}")
+    support = 2.0 * cfg.h * (1.0 + cfg.skin)
+    if min(bx, by) < 3.0 * support:
+        raise ConfigError(f"box: each side must be at least 3 neighbour cells ({3 * support:.3g} D)"
+                          f" at this resolution, got {cfg.box!r}")
+
+
+def _coerce(name: str, value: Any, default: Any) -> Any:
+    """Convert a TOML or command-line value to the type of the default; errors name the field."""
+    try:
+        if isinstance(default, bool):
+            if isinstance(value, str):
+                if value.lower() in ("true", "1", "yes", "on"):
+                    return True
+                if value.lower() in ("false", "0", "no", "off"):
+                    return False
+                raise ValueError
+            if isinstance(value, bool):
+                return value
+            raise ValueError
+        if isinstance(default, tuple):
+            if isinstance(value, str):
+                value = [v for v in value.strip("()[] ").split(",") if v.strip()]
+            out = tuple(float(v) for v in value)
+            if len(out) != len(default):
+                raise ValueError
+            return out
+        if isinstance(default, int):
+            if isinstance(value, float) and value != int(value) or isinstance(value, bool):
+                raise ValueError
+            return int(value)
+        if isinstance(default, float):
+            if isinstance(value, bool):
+                raise ValueError
+            return float(value)
+        return str(value) if not isinstance(value, (list, dict)) else _raise()
+    except (TypeError, ValueError):
+        kind = type(default).__name__
+        if isinstance(default, tuple):
+            kind = f"a list of {len(default)} numbers"
+        raise ConfigError(f"{name}: expected {kind}, got {value!r}") from None
+
+
+def _raise():
+    raise ValueError
+
+
+KEYS = tuple(f.name for f in fields(Config))
+
+
+def make(base: Config | None = None, **overrides: Any) -> Config:
+    """A validated Config: ``base`` (default: the defaults) with ``overrides`` applied."""
+    base = base or Config()
+    clean = {}
+    for k, v in overrides.items():
+        key = k.replace("-", "_")
+        if key not in KEYS:
+            hint = difflib.get_close_matches(key, KEYS, n=1)
+            more = f" (did you mean {hint[0]!r}?)" if hint else ""
+            raise ConfigError(f"{k}: unknown config key{more}")
+        clean[key] = _coerce(key, v, getattr(Config(), key))
+    cfg = replace(base, **clean)
+    _check(cfg)
+    return cfg
+
+
+def load_toml(path: str | Path, base: Config | None = None) -> Config:
+    """Read a preset or user TOML file (flat keys) into a validated Config."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{path}: malformed TOML ({e})") from None
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
+    return make(base, **data)
+
+
+def parse_set(items: list[str]) -> dict[str, str]:
+    """``--set key=value`` pairs into a dict (values are coerced by :func:`make`)."""
+    out = {}
+    for it in items:
+        if "=" not in it:
+            raise ConfigError(f"--set: expected key=value, got {it!r}")
+        k, v = it.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out
+
+
+def to_dict(cfg: Config) -> dict[str, Any]:
+    return {f.name: getattr(cfg, f.name) for f in fields(cfg)}
+
+
+def docs() -> list[tuple[str, Any, str]]:
+    """(key, default, meaning) for every config key, for help texts and the README."""
+    return [(f.name, f.default, f.metadata["doc"]) for f in fields(Config)]

@@ -1,0 +1,79 @@
+"""Initial particle layouts (numpy only, no Taichi).
+
+Both phases start on one square lattice of spacing dx = D/resolution filling the periodic box
+(METHOD §0.2: the Laplace pressure builds up over about two time units). The centre-of-mass
+frame and the drop placement follow paper eqs. 1-5 and METHOD §3.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Config, ConfigError
+from .state import GAS, LIQUID
+
+
+def lattice_box(cfg: Config) -> tuple[float, float]:
+    """The box actually used: each side rounded to a whole number of lattice spacings."""
+    nx = round(cfg.box[0] / cfg.dx)
+    ny = round(cfg.box[1] / cfg.dx)
+    return nx * cfg.dx, ny * cfg.dx
+
+
+def drop_centres(cfg: Config) -> list[tuple[np.ndarray, float, np.ndarray]]:
+    """(centre, radius, velocity) of each drop for the configured case, in the box frame."""
+    L = np.array(lattice_box(cfg))
+    mid = 0.5 * L
+    if cfg.case == "collision":
+        d_l, d_s = 1.0, cfg.delta
+        sep = 0.5 * (d_l + d_s) + cfg.gap  # centre distance along the axis
+        X = 0.5 * cfg.x * (d_l + d_s)  # offset across it (impact parameter, eq. 4)
+        m_l, m_s = d_l**2, d_s**2  # 2D masses scale as d^2
+        c_l = np.array([-sep, -X]) * m_s / (m_l + m_s)
+        c_s = np.array([sep, X]) * m_l / (m_l + m_s)
+        # relative speed 1, zero total momentum (centre-of-mass frame)
+        u_l = np.array([m_s / (m_l + m_s), 0.0])
+        u_s = np.array([-m_l / (m_l + m_s), 0.0])
+        drops = [(mid + c_l, 0.5 * d_l, u_l), (mid + c_s, 0.5 * d_s, u_s)]
+    else:
+        drops = [(mid, 0.5, np.asarray(cfg.drop_velocity, dtype=float))]
+    for c, r, _ in drops:
+        if np.any(c - r < 0) or np.any(c + r > L):
+            raise ConfigError(f"box: {tuple(cfg.box)} is too small for the drops "
+                              f"(a drop of radius {r:g} centred at {tuple(np.round(c, 3))})")
+    if len(drops) == 2:
+        (c1, r1, _), (c2, r2, _) = drops
+        if np.linalg.norm(c1 - c2) < r1 + r2 + 2.0 * cfg.h:
+            raise ConfigError(f"gap: drops overlap or touch at this resolution; need gap > "
+                              f"{2 * cfg.h:.3g} D")
+    return drops
+
+
+def particles(cfg: Config) -> dict[str, np.ndarray]:
+    """Arrays for :meth:`ParticleState.load`: x, u, m, rho, rho0, h, phase, tag."""
+    dx = cfg.dx
+    Lx, Ly = lattice_box(cfg)
+    nx, ny = round(Lx / dx), round(Ly / dx)
+    gx, gy = np.meshgrid((np.arange(nx) + 0.5) * dx, (np.arange(ny) + 0.5) * dx, indexing="ij")
+    x = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    n = len(x)
+    u = np.zeros((n, 2))
+    phase = np.full(n, GAS, dtype=np.int32)
+    tag = np.zeros(n, dtype=np.int32)
+    if cfg.case == "square":
+        half = 0.5
+        inside = np.all(np.abs(x - 0.5 * np.array([Lx, Ly])) < half, axis=1)
+        phase[inside] = LIQUID
+        tag[inside] = 1
+    else:
+        for k, (c, r, vel) in enumerate(drop_centres(cfg), start=1):
+            inside = np.linalg.norm(x - c, axis=1) < r
+            phase[inside] = LIQUID
+            tag[inside] = k
+            u[inside] = vel
+            if cfg.case == "drop" and cfg.mode2 != 0.0:
+                rel = x[inside] - c
+                u[inside] += cfg.mode2 * np.stack([rel[:, 0], -rel[:, 1]], axis=1)
+    rho0 = np.where(phase == LIQUID, 1.0, cfg.rho_gas)
+    return dict(x=x, u=u, m=rho0 * dx * dx, rho=rho0.copy(), rho0=rho0,
+                h=np.full(n, cfg.h), phase=phase, tag=tag)

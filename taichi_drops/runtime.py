@@ -1,0 +1,61 @@
+"""The one place that calls ``ti.init``: architecture, precision and CPU thread count."""
+
+from __future__ import annotations
+
+import ctypes.util
+import os
+from dataclasses import dataclass
+
+import taichi as ti
+
+ARCHS = ("cpu", "cuda", "vulkan", "auto")
+
+
+@dataclass(frozen=True)
+class Runtime:
+    arch: str  # the architecture Taichi actually runs on
+    fp: int  # 32 or 64
+    threads: int  # CPU threads (ignored on GPUs)
+
+
+_current: Runtime | None = None
+
+
+def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime:
+    """Initialise Taichi once per process.
+
+    arch: ``cpu``, ``cuda``, ``vulkan`` or ``auto`` (a GPU if one is present, else the CPU).
+    fp: 32 or 64 (default float precision of every field).
+    threads: CPU threads; default all cores.
+    """
+    global _current
+    if arch not in ARCHS:
+        raise ValueError(f"arch: must be one of {', '.join(ARCHS)}, got {arch!r}")
+    if fp not in (32, 64):
+        raise ValueError(f"fp: must be 32 or 64, got {fp!r}")
+    threads = threads or os.cpu_count() or 1
+    want = Runtime(arch, fp, threads)
+    if _current is not None:
+        if (_current.fp, _current.threads) != (fp, threads) or arch not in (_current.arch, "auto"):
+            raise RuntimeError(f"Taichi already initialised as {_current}; cannot re-init as {want}")
+        return _current
+    if arch == "auto":
+        # ti.gpu probes every GPU backend and can crash where none is installed; CUDA is the
+        # GPU backend this code is written and tested for.
+        arch = "cuda" if ctypes.util.find_library("cuda") else "cpu"
+    ti_arch = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
+    ti.init(
+        arch=ti_arch,
+        default_fp=ti.f64 if fp == 64 else ti.f32,
+        cpu_max_num_threads=threads,
+        offline_cache=True,
+        log_level=ti.WARN,
+    )
+    name = str(ti.lang.impl.current_cfg().arch).split(".")[-1]
+    _current = Runtime("cpu" if name == "x64" or name == "arm64" else name, fp, threads)
+    return _current
+
+
+def current() -> Runtime:
+    """The active runtime, initialising the CPU f64 default if nothing did yet."""
+    return _current if _current is not None else init()

@@ -1,0 +1,376 @@
+"""The step pipeline: two-phase weakly compressible SPH, top to bottom in the order it runs.
+
+Two-level time stepping after SPHinXsys (METHOD §0.2). One *outer* step of size Dt:
+  1. sort into cells (neighbour rebuild), re-initialise density (volume weighted);
+  2. surface tension (colour gradient, curvature, CSF force) and viscosity, held fixed;
+  3. n acoustic steps dt = Dt/n, each:  rho += dt/2 Drho; p = EOS; x += dt/2 u;
+     pressure + dissipation; u += dt a; x += dt/2 u; Drho; rho += dt/2 Drho;
+  4. position shift.
+Physics only: no files, windows or clocks.
+"""
+
+
+import math
+
+import taichi as ti
+
+from .config import Config
+from .initial import lattice_box
+from .sph import continuity, eos, pressure, shift, surface_tension, viscosity
+from .sph.kernel import SUPPORT, dw_bar, lattice_sum, w_bar
+from .sph.neighbors import CellGrid
+from .state import LIQUID, ParticleState
+
+NSTAT = 8  # max|u|, max|a|, max|f|, min h, max nu, liquid mass, gas mass, max|drift|
+
+
+@ti.data_oriented
+class Solver:
+    """Owns the kernels for one particle pool; build a new one after the pool is re-allocated."""
+
+    def __init__(self, cfg: Config, state: ParticleState, h_max: float | None = None):
+        self.cfg = cfg
+        self.state = state
+        self.grid = CellGrid(state, lattice_box(cfg), h_max or cfg.h, cfg.skin)
+        self.c = cfg.c_sound
+        self.sigma = cfg.sigma
+        self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
+        self.mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
+        self.s0 = lattice_sum(cfg.h_factor)
+        self.riemann_p = cfg.pressure == "riemann"
+        self.diss = {"riemann": 1, "monaghan": 2, "none": 0}[cfg.dissipation]
+        self.reinit = cfg.density == "reinit"
+        self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
+        self.visc_on = cfg.viscosity != "none"
+        self.smooth = bool(cfg.curvature_smoothing)
+        self.shift_c = cfg.shift
+        self.stats = ti.field(float, NSTAT)
+        self.totals = ti.field(float, 8)
+
+    # ------------------------------------------------------------------------------------
+    # small helpers
+    @ti.func
+    def mu(self, i):
+        out = self.mu_g
+        if self.state.P[i].phase == LIQUID:
+            out = self.mu_l
+        return out
+
+    @ti.func
+    def vol(self, i):
+        return self.state.P[i].m / self.state.P[i].rho
+
+    # ------------------------------------------------------------------------------------
+    # 1. density re-initialisation
+    @ti.func
+    def _t_reinit(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        ret += continuity.reinit_weight(P[j].m, P[j].rho0, w_bar(r, P[i].h, P[j].h))
+
+    @ti.kernel
+    def density_reinit(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            s = 0.0
+            self.grid.for_each(i, self._t_reinit, s)
+            P[i].aux = P[i].rho0 * s / self.s0
+        for i in range(self.state.n_active[None]):
+            P[i].rho = P[i].aux
+
+    # ------------------------------------------------------------------------------------
+    # 2. outer-level forces: surface tension and viscosity
+    @ti.func
+    def _t_colour(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if P[i].phase != P[j].phase:
+            grad = dw_bar(r, P[i].h, P[j].h) / r * d
+            ret += surface_tension.colour_gradient_pair(
+                self.vol(i), self.vol(j), ti.cast(P[i].phase, float), ti.cast(P[j].phase, float),
+                grad)
+
+    @ti.kernel
+    def colour_gradient(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            g = ti.Vector([0.0, 0.0])
+            self.grid.for_each(i, self._t_colour, g)
+            gm = g.norm()
+            P[i].gmag = gm
+            P[i].n = ti.Vector([0.0, 0.0])
+            if gm > 0.01 / P[i].h:
+                P[i].n = g / gm
+
+    @ti.func
+    def _t_curv(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if r > 0.0 and P[j].n.norm_sqr() > 0.0:
+            grad = dw_bar(r, P[i].h, P[j].h) / r * d
+            num, den = surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.vol(j))
+            ret += ti.Vector([num, den])
+
+    @ti.kernel
+    def curvature(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            P[i].kappa = 0.0
+            if P[i].n.norm_sqr() > 0.0:
+                nd = ti.Vector([0.0, 0.0])
+                self.grid.for_each(i, self._t_curv, nd)
+                if nd[1] < 0.0:
+                    P[i].kappa = -2.0 * nd[0] / nd[1]
+
+    @ti.func
+    def _t_smooth(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if P[j].n.norm_sqr() > 0.0:
+            wgt = w_bar(r, P[i].h, P[j].h) * self.vol(j) * P[j].gmag
+            ret += ti.Vector([wgt * P[j].kappa, wgt])
+
+    @ti.kernel
+    def smooth_curvature(self):
+        """kappa_i <- sum_j W_ij V_j |G_j| kappa_j / sum_j W_ij V_j |G_j| (valid j, self included)."""
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            P[i].aux = 0.0
+            if P[i].gmag > 0.0:
+                s = ti.Vector([0.0, 0.0])
+                self.grid.for_each(i, self._t_smooth, s)
+                if s[1] > 0.0:
+                    P[i].aux = s[0] / s[1]
+        for i in range(self.state.n_active[None]):
+            P[i].kappa = P[i].aux
+
+    @ti.func
+    def _t_outer(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if r > 0.0:
+            dwr = dw_bar(r, P[i].h, P[j].h)
+            grad = dwr / r * d
+            if ti.static(self.st_on):
+                if P[i].phase != P[j].phase:
+                    Vi = self.vol(i)
+                    ret += (self.sigma * P[i].kappa / Vi) * surface_tension.force_pair(
+                        Vi, self.vol(j), ti.cast(P[i].phase, float),
+                        ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad)
+            if ti.static(self.visc_on):
+                ret += viscosity.morris(P[j].m, P[i].rho, P[j].rho, self.mu(i), self.mu(j),
+                                        P[i].u - P[j].u, d, r, dwr, P[i].h, P[j].h)
+
+    @ti.kernel
+    def outer_forces(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            f = ti.Vector([0.0, 0.0])
+            self.grid.for_each(i, self._t_outer, f)
+            P[i].f = f
+
+    def update_outer_forces(self) -> None:
+        if self.st_on:
+            self.colour_gradient()
+            self.curvature()
+            if self.smooth:
+                self.smooth_curvature()
+        self.outer_forces()
+
+    # ------------------------------------------------------------------------------------
+    # 3. acoustic level
+    @ti.kernel
+    def half_step_density_position(self, dt: float):
+        """rho += dt/2 Drho; p = EOS(rho); x += dt/2 u."""
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            P[i].rho += 0.5 * dt * P[i].drho
+            P[i].p = eos.pressure(P[i].rho, P[i].rho0, self.c)
+            P[i].x += 0.5 * dt * P[i].u
+
+    @ti.func
+    def _t_pressure(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if r > 0.0:
+            dwr = dw_bar(r, P[i].h, P[j].h)
+            e = d / r
+            Vj = self.vol(j)
+            Zi = P[i].rho0 * self.c
+            Zj = P[j].rho0 * self.c
+            same = P[i].phase == P[j].phase
+            pij = pressure.pair_pressure(P[i].p, P[j].p, P[i].rho, P[j].rho, Zi, Zj, same,
+                                         self.riemann_p)
+            ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i below
+            uij = P[i].u - P[j].u
+            if ti.static(self.diss == 1):
+                ret += Vj * pressure.riemann_dissipation(Zi, Zj, uij.dot(e), self.c, dwr) * e
+            elif ti.static(self.diss == 2):
+                alpha = 0.5 * (self.cfg.alpha_liquid + self.cfg.alpha_gas)
+                beta = 0.5 * (self.cfg.beta_liquid + self.cfg.beta_gas)
+                if same:
+                    alpha = self.cfg.alpha_gas
+                    beta = self.cfg.beta_gas
+                    if P[i].phase == LIQUID:
+                        alpha = self.cfg.alpha_liquid
+                        beta = self.cfg.beta_liquid
+                pi_ij = pressure.monaghan_pi(uij, d, r, P[i].h, P[j].h, P[i].rho, P[j].rho,
+                                             self.c, alpha, beta)
+                # eq. (16): a_i -= m_j Pi_ij grad W; divided by 1/rho_i below
+                ret -= P[i].rho * P[j].m * pi_ij * dwr * e
+
+    @ti.kernel
+    def pressure_forces(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            a = ti.Vector([0.0, 0.0])
+            self.grid.for_each(i, self._t_pressure, a)
+            P[i].a = a / P[i].rho
+
+    @ti.kernel
+    def kick_drift(self, dt: float):
+        """u += dt (a + f); x += dt/2 u."""
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            P[i].u += dt * (P[i].a + P[i].f)
+            P[i].x += 0.5 * dt * P[i].u
+
+    @ti.func
+    def _t_drho(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if r > 0.0:
+            dwr = dw_bar(r, P[i].h, P[j].h)
+            grad = dwr / r * d
+            ret += continuity.rate_pair(P[i].rho, self.vol(j), P[i].u, P[j].u, P[i].p, P[j].p,
+                                        P[i].rho0 * self.c, P[j].rho0 * self.c,
+                                        P[i].phase == P[j].phase, grad, dwr)
+
+    @ti.kernel
+    def density_rate(self, dt: float):
+        """Drho (continuity with Riemann terms), then rho += dt/2 Drho."""
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            s = 0.0
+            self.grid.for_each(i, self._t_drho, s)
+            P[i].drho = s
+        for i in range(self.state.n_active[None]):
+            P[i].rho += 0.5 * dt * P[i].drho
+
+    def acoustic_step(self, dt: float) -> None:
+        self.half_step_density_position(dt)
+        self.pressure_forces()
+        self.kick_drift(dt)
+        self.density_rate(dt)
+
+    # ------------------------------------------------------------------------------------
+    # 4. position shift
+    @ti.func
+    def _t_shift(self, i, j, d, r, ret: ti.template()):
+        P = ti.static(self.state.P)
+        if r > 0.0:
+            ret += shift.shift_pair(self.vol(j), dw_bar(r, P[i].h, P[j].h) / r * d)
+
+    @ti.kernel
+    def position_shift(self, coeff: float):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            s = ti.Vector([0.0, 0.0])
+            self.grid.for_each(i, self._t_shift, s)
+            P[i].dr = -coeff * P[i].h * P[i].h * s
+        for i in range(self.state.n_active[None]):
+            P[i].x += P[i].dr
+
+    # ------------------------------------------------------------------------------------
+    # reductions (stay on the device; a few numbers come back)
+    @ti.kernel
+    def _reduce_stats(self):
+        P = ti.static(self.state.P)
+        for k in range(NSTAT):
+            self.stats[k] = 0.0
+        self.stats[3] = 1e30
+        for i in range(self.state.n_active[None]):
+            ti.atomic_max(self.stats[0], P[i].u.norm())
+            ti.atomic_max(self.stats[1], P[i].a.norm())
+            ti.atomic_max(self.stats[2], P[i].f.norm())
+            ti.atomic_min(self.stats[3], P[i].h)
+            ti.atomic_max(self.stats[4], self.mu(i) / P[i].rho)
+
+    def step_stats(self) -> dict[str, float]:
+        self._reduce_stats()
+        s = self.stats.to_numpy()
+        return dict(u_max=float(s[0]), a_max=float(s[1]), f_max=float(s[2]), h_min=float(s[3]),
+                    nu_max=float(s[4]))
+
+    @ti.kernel
+    def _reduce_totals(self):
+        P = ti.static(self.state.P)
+        for k in range(8):
+            self.totals[k] = 0.0
+        for i in range(self.state.n_active[None]):
+            mom = P[i].m * P[i].u
+            self.totals[0] += mom[0]
+            self.totals[1] += mom[1]
+            self.totals[2] += 0.5 * P[i].m * P[i].u.norm_sqr()
+            if P[i].phase == LIQUID:
+                self.totals[3] += P[i].m
+                self.totals[5] += P[i].m / P[i].rho
+                self.totals[6] += P[i].m * P[i].u.norm_sqr() * 0.5
+            else:
+                self.totals[4] += P[i].m
+            self.totals[7] += P[i].gmag * P[i].m / P[i].rho
+
+    def totals_dict(self) -> dict[str, float]:
+        """Momentum, kinetic energy (all / liquid), mass per phase, liquid area, interface length."""
+        self._reduce_totals()
+        t = self.totals.to_numpy()
+        return dict(px=float(t[0]), py=float(t[1]), ke=float(t[2]), ke_liquid=float(t[6]),
+                    mass_liquid=float(t[3]), mass_gas=float(t[4]), area_liquid=float(t[5]),
+                    interface_length=float(t[7]))
+
+    # ------------------------------------------------------------------------------------
+    def time_steps(self, stats: dict[str, float]) -> tuple[float, float, dict[str, float]]:
+        """Outer Dt and acoustic dt, with every limit (METHOD §0.2 and §1.9).
+
+        outer:    Dt = cfl_outer h / max(1, |u|max, sqrt(4 h |a|max), nu_max/h)
+                  and Dt <= 0.125 h^2/nu_max (viscous) and 0.25 sqrt(rho_bar h^3 / (2 pi sigma));
+        acoustic: dt = cfl_acoustic h / max(c + |u|max, sqrt(2 pi sigma / (rho0_k h))) for both
+                  phases (the gas capillary speed usually binds).
+        """
+        cfg = self.cfg
+        h = stats["h_min"]
+        big = math.inf
+        a_max = stats["a_max"] + stats["f_max"]
+        lim = {
+            "speed": cfg.cfl_outer * h / max(1.0, stats["u_max"]),
+            "force": cfg.cfl_outer * h / math.sqrt(4.0 * h * a_max) if a_max > 0 else big,
+            "viscous": 0.125 * h * h / stats["nu_max"] if stats["nu_max"] > 0 else big,
+        }
+        if self.sigma > 0:
+            rho_bar = 0.5 * (1.0 + cfg.rho_gas)
+            lim["capillary"] = 0.25 * math.sqrt(rho_bar * h**3 / (2 * math.pi * self.sigma))
+        ac = {"acoustic": cfg.cfl_acoustic * h / (self.c + stats["u_max"])}
+        if self.sigma > 0:
+            for name, rho0 in (("capillary-liquid", 1.0), ("capillary-gas", cfg.rho_gas)):
+                ac[name] = cfg.cfl_acoustic * h / math.sqrt(2 * math.pi * self.sigma / (rho0 * h))
+        lim.update(ac)
+        Dt = min(v for k, v in lim.items() if k not in ac)
+        dt = min(ac.values())
+        return Dt, min(dt, Dt), lim
+
+    def outer_step(self, Dt_max: float) -> dict[str, float]:
+        """Advance by one outer step of at most ``Dt_max``; return its timing facts."""
+        self.grid.rebuild()
+        if self.reinit:
+            self.density_reinit()
+        self.update_outer_forces()
+        stats = self.step_stats()
+        Dt, dt, lim = self.time_steps(stats)
+        Dt = min(Dt, Dt_max)
+        n = max(1, math.ceil(Dt / dt - 1e-9))
+        dt = Dt / n
+        for _ in range(n):
+            self.acoustic_step(dt)
+        if self.shift_c > 0:
+            self.position_shift(self.shift_c)
+        outer_keys = ("speed", "force", "viscous", "capillary")
+        binding_outer = min((k for k in lim if k in outer_keys), key=lambda k: lim[k])
+        binding_ac = min((k for k in lim if k not in outer_keys), key=lambda k: lim[k])
+        return dict(Dt=Dt, dt=dt, n_acoustic=n, binding_outer=binding_outer,
+                    binding_acoustic=binding_ac, **stats)
+
+
+SUPPORT_RADIUS = SUPPORT  # re-exported for callers that size boxes

@@ -1,0 +1,1 @@
+"""SPH building blocks: kernel, neighbour search and one module per physics term."""

@@ -1,0 +1,36 @@
+"""Density: volume-weighted re-initialisation and the Riemann continuity equation.
+
+The paper's eq. (15), d rho_i/dt = sum_j m_j u_ij . grad W_ij, lets a gas particle next to water
+see a rate ~1000x too large (m_j is a water mass). Within one phase the form used here equals it;
+across the interface it follows SPHinXsys' multiphase scheme (METHOD §0.2).
+"""
+
+import taichi as ti
+
+
+@ti.func
+def reinit_weight(mj, rho0j, wij):
+    """Density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0, V0_j = m_j / rho0_j.
+
+    Weighting by the reference volume V0_j (not by V_i) keeps the sum right when neighbours
+    have unequal volumes (adaptive resolution, METHOD §0.3 item 4).
+    """
+    return mj / rho0j * wij
+
+
+@ti.func
+def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, grad, dwr):
+    """One neighbour's contribution to d rho_i/dt (eq. 15 within a phase; Riemann across).
+
+    same phase:  rho_i V_j u_ij . grad W_ij
+    cross phase: rho_i 2 V_j (u_i - u*) . grad W_ij, u* = (Z_i u_i + Z_j u_j)/(Z_i + Z_j)
+    both: a pressure-relaxation term rho_i V_j (p_i - p_j)(Z_i + Z_j)/(Z_i^2 + Z_j^2) dW/dr.
+    """
+    div = 0.0
+    if same:
+        div = (ui - uj).dot(grad)
+    else:
+        ustar = (Zi * ui + Zj * uj) / (Zi + Zj)
+        div = 2.0 * (ui - ustar).dot(grad)
+    relax = (pi - pj) * (Zi + Zj) / (Zi * Zi + Zj * Zj) * dwr
+    return rho_i * Vj * (div + relax)

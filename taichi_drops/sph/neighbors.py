@@ -1,0 +1,105 @@
+"""Cell-linked neighbour search by counting sort, with variable smoothing lengths.
+
+Every rebuild sorts the particle records by cell (whole records move, so neighbours sit close in
+memory) and stores each cell's range. A pair (i, j) interacts when r < 2 max(h_i, h_j); the cell
+size is at least 2 h_max (1 + skin), so the 3 x 3 block of cells around a particle holds all its
+partners even after each particle drifts by up to skin * h_max since the rebuild.
+"""
+
+
+import math
+
+import taichi as ti
+
+from ..state import ParticleState
+from .kernel import SUPPORT
+
+
+@ti.func
+def min_image(d, box):
+    """Minimum-image separation in the periodic box."""
+    return d - box * ti.round(d / box)
+
+
+@ti.data_oriented
+class CellGrid:
+    """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths up to ``h_max``."""
+
+    def __init__(self, state: ParticleState, box: tuple[float, float], h_max: float,
+                 skin: float = 0.2):
+        self.state = state
+        self.box = ti.Vector([float(box[0]), float(box[1])])
+        self.h_max = float(h_max)
+        self.skin = float(skin)
+        size = SUPPORT * h_max * (1.0 + skin)
+        self.nx = int(math.floor(box[0] / size))
+        self.ny = int(math.floor(box[1] / size))
+        if self.nx < 3 or self.ny < 3:
+            raise ValueError(f"box {box} holds fewer than 3 x 3 cells of size {size:.3g}")
+        self.cell_size = ti.Vector([box[0] / self.nx, box[1] / self.ny])
+        ncell = self.nx * self.ny
+        cap = state.capacity
+        self.cell_of = ti.field(ti.i32, cap)
+        self.order = ti.field(ti.i32, cap)
+        self.count = ti.field(ti.i32, ncell)
+        self.start = ti.field(ti.i32, ncell + 1)
+        self.fill = ti.field(ti.i32, ncell)
+
+    @ti.func
+    def cell_xy(self, x):
+        c = ti.cast(ti.floor(x / self.cell_size), ti.i32)
+        return ti.min(ti.max(c[0], 0), self.nx - 1), ti.min(ti.max(c[1], 0), self.ny - 1)
+
+    @ti.kernel
+    def _bin(self):
+        for c in range(self.nx * self.ny):
+            self.count[c] = 0
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            x = P[i].x - self.box * ti.floor(P[i].x / self.box)  # wrap into [0, L)
+            P[i].x = x
+            cx, cy = self.cell_xy(x)
+            c = cy * self.nx + cx
+            self.cell_of[i] = c
+            ti.atomic_add(self.count[c], 1)
+
+    @ti.kernel
+    def _prefix(self):
+        self.start[0] = 0
+        ti.loop_config(serialize=True)
+        for c in range(self.nx * self.ny):
+            self.start[c + 1] = self.start[c] + self.count[c]
+
+    @ti.kernel
+    def _scatter(self):
+        for c in range(self.nx * self.ny):
+            self.fill[c] = self.start[c]
+        for i in range(self.state.n_active[None]):
+            slot = ti.atomic_add(self.fill[self.cell_of[i]], 1)
+            self.order[slot] = i
+
+    def rebuild(self) -> None:
+        """Wrap positions, sort the records by cell and store the cell ranges."""
+        self._bin()
+        self._prefix()
+        self._scatter()
+        self.state.gather(self.order)
+
+    @ti.func
+    def for_each(self, i, task: ti.template(), ret: ti.template()):
+        """Call ``task(i, j, d, r, ret)`` for every j (self included) with r < 2 max(h_i, h_j).
+
+        d is the minimum-image r_i - r_j and r = |d|. Positions may have drifted since the
+        rebuild; the cell margin covers it.
+        """
+        P = ti.static(self.state.P)
+        xi = P[i].x
+        hi = P[i].h
+        cx, cy = self.cell_xy(xi - self.box * ti.floor(xi / self.box))
+        for ox, oy in ti.static(ti.ndrange((-1, 2), (-1, 2))):
+            c = ((cy + oy + self.ny) % self.ny) * self.nx + (cx + ox + self.nx) % self.nx
+            for j in range(self.start[c], self.start[c + 1]):
+                d = min_image(xi - P[j].x, self.box)
+                r = d.norm()
+                if r < SUPPORT * ti.max(hi, P[j].h):
+                    task(i, j, d, r, ret)

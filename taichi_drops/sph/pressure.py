@@ -1,0 +1,48 @@
+"""Pressure force and numerical dissipation (METHOD §0.2; paper eqs. 16-18).
+
+The force on i from j is F_ij = -V_i V_j P_ij grad W_ij with P_ij from :func:`pair_pressure`;
+it is antisymmetric in (i, j), so linear momentum is conserved to round-off.
+"""
+
+import taichi as ti
+
+
+@ti.func
+def pair_pressure(pi, pj, rhoi, rhoj, Zi, Zj, same, riemann: ti.template()):
+    """P_ij of the pressure force.
+
+    riemann (SPHinXsys): p_i + p_j within a phase, 2 p* across, p* = (Z_j p_i + Z_i p_j)/(Z_i + Z_j),
+    so each phase sees the interface pressure of an acoustic Riemann problem.
+    hu-adams: 2 (rho_j p_i + rho_i p_j)/(rho_i + rho_j) (inter-particle-averaged pressure).
+    """
+    out = 0.0
+    if ti.static(riemann):
+        out = pi + pj
+        if not same:
+            out = 2.0 * (Zj * pi + Zi * pj) / (Zi + Zj)
+    else:
+        out = 2.0 * (rhoj * pi + rhoi * pj) / (rhoi + rhoj)
+    return out
+
+
+@ti.func
+def riemann_dissipation(Zi, Zj, un, c, dwr):
+    """Dissipative part of the Riemann pressure: V_i V_j Z_geo u_n min(3|u_n|/c, 1) dW/dr.
+
+    Multiplies e_ij to give the force; u_n = u_ij . e_ij, Z_geo = 2 Z_i Z_j/(Z_i + Z_j).
+    Approaching pairs (u_n < 0) are pushed apart, separating pairs held together.
+    """
+    zgeo = 2.0 * Zi * Zj / (Zi + Zj)
+    return zgeo * un * ti.min(3.0 * ti.abs(un) / c, 1.0) * dwr
+
+
+@ti.func
+def monaghan_pi(uij, d, r, hi, hj, rhoi, rhoj, c, alpha, beta):
+    """Eqs. (17)-(18): Monaghan artificial viscosity Pi_ij (zero for separating pairs)."""
+    out = 0.0
+    vr = uij.dot(d)
+    if vr < 0.0:
+        hbar = 0.5 * (hi + hj)
+        mu = (hi + hj) * vr / (2.0 * (r * r + 0.01 * hbar * hbar))
+        out = (-alpha * 2.0 * c * mu + 2.0 * beta * mu * mu) / (rhoi + rhoj)
+    return out
