@@ -70,6 +70,10 @@ class Config:
     viscosity: str = _f("morris", "physical viscosity", choices=("morris", "none"))
     surface_tension: str = _f("csf", "surface tension: CSF (paper eq. 11/16)",
                               choices=("csf", "none"))
+    st_support: float = _f(1.0, "smoothing length of the normal and curvature passes, in units "
+                           "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
+    curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
+                                 "kappa/(1 + kappa d)")
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
     shift: float = _f(0.4, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)
@@ -128,9 +132,9 @@ def _check(cfg: Config) -> None:
     bx, by = cfg.box
     if not (bx > 0 and by > 0):
         raise ConfigError(f"box: both sides must be positive, got {cfg.box!r}")
-    support = 2.0 * cfg.h * (1.0 + cfg.skin)
+    support = 2.0 * cfg.h * cfg.st_support * (1.0 + cfg.skin)
     if min(bx, by) < 3.0 * support:
-        raise ConfigError(f"box: each side must be at least 3 neighbour cells ({3 * support:.3g} D)"
+        raise ConfigError(f"box: each side must be at least 3 kernel supports ({3 * support:.3g} D)"
                           f" at this resolution, got {cfg.box!r}")
 
 

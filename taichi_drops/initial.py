@@ -74,6 +74,12 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
             if cfg.case == "drop" and cfg.mode2 != 0.0:
                 rel = x[inside] - c
                 u[inside] += cfg.mode2 * np.stack([rel[:, 0], -rel[:, 1]], axis=1)
+    if cfg.case == "collision":
+        # the lattice's drop areas differ slightly from pi d^2/4: rescale the speeds so that
+        # the total momentum is zero and the relative speed stays exactly 1
+        m1, m2 = np.count_nonzero(tag == 1), np.count_nonzero(tag == 2)
+        u[tag == 1, 0] = m2 / (m1 + m2)
+        u[tag == 2, 0] = -m1 / (m1 + m2)
     rho0 = np.where(phase == LIQUID, 1.0, cfg.rho_gas)
     return dict(x=x, u=u, m=rho0 * dx * dx, rho=rho0.copy(), rho0=rho0,
                 h=np.full(n, cfg.h), phase=phase, tag=tag)

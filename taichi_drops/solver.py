@@ -31,7 +31,8 @@ class Solver:
     def __init__(self, cfg: Config, state: ParticleState, h_max: float | None = None):
         self.cfg = cfg
         self.state = state
-        self.grid = CellGrid(state, lattice_box(cfg), h_max or cfg.h, cfg.skin)
+        self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
+        self.grid = CellGrid(state, lattice_box(cfg), (h_max or cfg.h) * self.hs, cfg.skin)
         self.c = cfg.c_sound
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
@@ -43,6 +44,10 @@ class Solver:
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"
         self.smooth = bool(cfg.curvature_smoothing)
+        self.mapping = bool(cfg.curvature_mapping)
+        table = surface_tension.colour_to_distance_table()
+        self.c2d = ti.field(float, len(table))
+        self.c2d.from_numpy(table)
         self.shift_c = cfg.shift
         self.stats = ti.field(float, NSTAT)
         self.totals = ti.field(float, 8)
@@ -82,29 +87,39 @@ class Solver:
     @ti.func
     def _t_colour(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
+        hi = self.hs * P[i].h
+        hj = self.hs * P[j].h
+        Vj = self.vol(j)
+        wv = w_bar(r, hi, hj) * Vj
+        ret[2] += wv * P[j].phase
+        ret[3] += wv
         if P[i].phase != P[j].phase:
-            grad = dw_bar(r, P[i].h, P[j].h) / r * d
-            ret += surface_tension.colour_gradient_pair(
-                self.vol(i), self.vol(j), ti.cast(P[i].phase, float), ti.cast(P[j].phase, float),
-                grad)
+            g = surface_tension.colour_gradient_pair(
+                self.vol(i), Vj, ti.cast(P[i].phase, float), ti.cast(P[j].phase, float),
+                dw_bar(r, hi, hj) / r * d)
+            ret[0] += g[0]
+            ret[1] += g[1]
 
     @ti.kernel
     def colour_gradient(self):
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            g = ti.Vector([0.0, 0.0])
-            self.grid.for_each(i, self._t_colour, g)
+            acc = ti.Vector([0.0, 0.0, 0.0, 0.0])  # G_x, G_y, sum V c W, sum V W
+            self.grid.for_each_within(i, self.hs, self._t_colour, acc)
+            g = ti.Vector([acc[0], acc[1]])
             gm = g.norm()
+            P[i].dist = self.hs * P[i].h * surface_tension.interface_distance(
+                acc[2] / acc[3], self.c2d, self.c2d.shape[0])
             P[i].gmag = gm
             P[i].n = ti.Vector([0.0, 0.0])
-            if gm > 0.01 / P[i].h:
+            if gm > 0.01 / (self.hs * P[i].h):
                 P[i].n = g / gm
 
     @ti.func
     def _t_curv(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
         if r > 0.0 and P[j].n.norm_sqr() > 0.0:
-            grad = dw_bar(r, P[i].h, P[j].h) / r * d
+            grad = dw_bar(r, self.hs * P[i].h, self.hs * P[j].h) / r * d
             num, den = surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.vol(j))
             ret += ti.Vector([num, den])
 
@@ -115,15 +130,18 @@ class Solver:
             P[i].kappa = 0.0
             if P[i].n.norm_sqr() > 0.0:
                 nd = ti.Vector([0.0, 0.0])
-                self.grid.for_each(i, self._t_curv, nd)
+                self.grid.for_each_within(i, self.hs, self._t_curv, nd)
                 if nd[1] < 0.0:
-                    P[i].kappa = -2.0 * nd[0] / nd[1]
+                    k = -2.0 * nd[0] / nd[1]
+                    if ti.static(self.mapping):
+                        k = surface_tension.to_interface(k, P[i].dist)
+                    P[i].kappa = k
 
     @ti.func
     def _t_smooth(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
         if P[j].n.norm_sqr() > 0.0:
-            wgt = w_bar(r, P[i].h, P[j].h) * self.vol(j) * P[j].gmag
+            wgt = w_bar(r, self.hs * P[i].h, self.hs * P[j].h) * self.vol(j) * P[j].gmag
             ret += ti.Vector([wgt * P[j].kappa, wgt])
 
     @ti.kernel
@@ -134,7 +152,7 @@ class Solver:
             P[i].aux = 0.0
             if P[i].gmag > 0.0:
                 s = ti.Vector([0.0, 0.0])
-                self.grid.for_each(i, self._t_smooth, s)
+                self.grid.for_each_within(i, self.hs, self._t_smooth, s)
                 if s[1] > 0.0:
                     P[i].aux = s[0] / s[1]
         for i in range(self.state.n_active[None]):

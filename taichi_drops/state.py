@@ -37,6 +37,7 @@ def particle_type():
         drho=real,  # density rate [rho_L U/D]
         kappa=real,  # interface curvature [1/D]
         gmag=real,  # |colour gradient| (interface indicator) [1/D]
+        dist=real,  # signed distance to the interface, positive in the liquid [D]
         aux=real,  # scratch scalar for two-pass updates
         phase=ti.i32,  # LIQUID or GAS
         tag=ti.i32,  # drop of origin: 1 or 2 for liquid, 0 for gas

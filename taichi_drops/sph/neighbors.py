@@ -1,9 +1,11 @@
 """Cell-linked neighbour search by counting sort, with variable smoothing lengths.
 
 Every rebuild sorts the particle records by cell (whole records move, so neighbours sit close in
-memory) and stores each cell's range. A pair (i, j) interacts when r < 2 max(h_i, h_j); the cell
-size is at least 2 h_max (1 + skin), so the 3 x 3 block of cells around a particle holds all its
-partners even after each particle drifts by up to skin * h_max since the rebuild.
+memory) and stores each cell's range. A pair (i, j) interacts when r < 2 max(h_i, h_j). Cells
+are half a support wide (support = 2 h_max (1 + skin)), so a search of reach ``scale`` supports
+scans (2K+1)^2 cells, K = ceil(2 scale): a row of cells is one contiguous range of records
+(except where it wraps around the periodic box). Partners are found even after each particle
+drifts by up to skin * h_max since the rebuild.
 """
 
 
@@ -31,11 +33,11 @@ class CellGrid:
         self.box = ti.Vector([float(box[0]), float(box[1])])
         self.h_max = float(h_max)
         self.skin = float(skin)
-        size = SUPPORT * h_max * (1.0 + skin)
+        size = 0.5 * SUPPORT * h_max * (1.0 + skin)
         self.nx = int(math.floor(box[0] / size))
         self.ny = int(math.floor(box[1] / size))
-        if self.nx < 3 or self.ny < 3:
-            raise ValueError(f"box {box} holds fewer than 3 x 3 cells of size {size:.3g}")
+        if self.nx < 5 or self.ny < 5:
+            raise ValueError(f"box {box} holds fewer than 5 x 5 cells of size {size:.3g}")
         self.cell_size = ti.Vector([box[0] / self.nx, box[1] / self.ny])
         ncell = self.nx * self.ny
         cap = state.capacity
@@ -92,14 +94,31 @@ class CellGrid:
         d is the minimum-image r_i - r_j and r = |d|. Positions may have drifted since the
         rebuild; the cell margin covers it.
         """
+        self.for_each_within(i, 1.0, task, ret)
+
+    @ti.func
+    def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
+        """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j) (scale * h_max must
+        not exceed the grid's ``h_max``)."""
+        K = ti.static(int(math.ceil(2.0 * scale - 1e-9)))
+        ti.static_assert(2 * K + 1 <= self.nx and 2 * K + 1 <= self.ny)
         P = ti.static(self.state.P)
         xi = P[i].x
         hi = P[i].h
         cx, cy = self.cell_xy(xi - self.box * ti.floor(xi / self.box))
-        for ox, oy in ti.static(ti.ndrange((-1, 2), (-1, 2))):
-            c = ((cy + oy + self.ny) % self.ny) * self.nx + (cx + ox + self.nx) % self.nx
-            for j in range(self.start[c], self.start[c + 1]):
-                d = min_image(xi - P[j].x, self.box)
-                r = d.norm()
-                if r < SUPPORT * ti.max(hi, P[j].h):
-                    task(i, j, d, r, ret)
+        inner = cx - K >= 0 and cx + K < self.nx
+        for oy in ti.static(range(-K, K + 1)):
+            row = ((cy + oy + self.ny) % self.ny) * self.nx
+            for part in range(2 * K + 1):
+                lo, hi_ = 0, 0
+                if inner:  # the whole row of cells is one contiguous range
+                    if part == 0:
+                        lo, hi_ = self.start[row + cx - K], self.start[row + cx + K + 1]
+                else:
+                    c = row + (cx + part - K + self.nx) % self.nx
+                    lo, hi_ = self.start[c], self.start[c + 1]
+                for j in range(lo, hi_):
+                    d = min_image(xi - P[j].x, self.box)
+                    r = d.norm()
+                    if r < SUPPORT * scale * ti.max(hi, P[j].h):
+                        task(i, j, d, r, ret)

@@ -6,9 +6,18 @@ Three passes over the neighbours:
   2. curvature by Adami's reproducing divergence over pairs with valid normals, then smoothed
      toward interface values with |G| weights (METHOD §0.2);
   3. density-weighted force: the liquid takes almost all of it.
+
+Curvature mapped to the interface (an improvement on METHOD §0.2, measured in the issue note):
+the divergence of the normal field at a particle a distance d inside the interface is the local
+1/r, not the interface's 1/R, and the density-weighted force acts on the liquid side, so the
+Laplace jump came out ~10 % high. kappa <- kappa / (1 + kappa d) moves each particle's value to
+the interface; d comes from the Shepard-smoothed colour through the planar kernel profile.
 """
 
+import numpy as np
 import taichi as ti
+
+from .kernel import w_np
 
 
 @ti.func
@@ -27,3 +36,30 @@ def curvature_terms(ni, nj, d, grad, Vj):
 def force_pair(Vi, Vj, ci, cj, rhoi, rhoj, grad):
     """Pass 3 term (to be multiplied by sigma kappa_i / V_i): (V_i^2 + V_j^2)(c_j - c_i)/(rho_i + rho_j) grad W_ij."""
     return (Vi * Vi + Vj * Vj) * (cj - ci) / (rhoi + rhoj) * grad
+
+
+def colour_to_distance_table(n: int = 257) -> np.ndarray:
+    """t(c): signed distance (in units of h, positive inside the liquid) at which the Shepard-
+    smoothed colour of a planar interface equals c, on c = linspace(0, 1, n)."""
+    y = np.linspace(-2.0, 2.0, 2001)
+    xs = np.linspace(-2.0, 2.0, 2001)
+    X, Y = np.meshgrid(xs, y)
+    k1 = w_np(np.hypot(X, Y), 1.0).sum(1) * (xs[1] - xs[0])  # projected kernel
+    F = np.cumsum(k1) * (y[1] - y[0])
+    F = (F - F[0]) / (F[-1] - F[0])
+    return np.interp(np.linspace(0.0, 1.0, n), F, y)
+
+
+@ti.func
+def interface_distance(cbar, table: ti.template(), n: ti.template()):
+    """Linear interpolation of :func:`colour_to_distance_table` at the smoothed colour cbar."""
+    c = ti.min(ti.max(cbar, 0.0), 1.0) * (n - 1)
+    k = ti.min(ti.cast(ti.floor(c), ti.i32), n - 2)
+    f = c - k
+    return (1.0 - f) * table[k] + f * table[k + 1]
+
+
+@ti.func
+def to_interface(kappa, d):
+    """kappa of the interface seen from a particle a signed distance d inside it: k/(1 + k d)."""
+    return kappa / ti.max(1.0 + kappa * d, 0.25)

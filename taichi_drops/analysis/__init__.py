@@ -1,0 +1,1 @@
+"""Run analysis: liquid fragments, drop-shape measures and conservation diagnostics."""

@@ -1,0 +1,37 @@
+"""Benchmark: the periodic square droplet (PySPH's ``surface_tension.square_droplet``).
+
+A square of side D relaxes to a circle in a periodic box of side D/0.3 (PySPH: 0.3 in 1);
+equal densities by default, as in PySPH's example (``--set rho_ratio=...`` for water/air).
+The figure is particle-steps per second of the full step: one acoustic step of every
+particle, with the outer-level work (sorting, density re-initialisation, surface tension,
+viscosity, shift) counted in the same wall time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from . import config
+from .simulation import Simulation
+
+
+def square_droplet(n_target: int, steps: int = 200, **overrides) -> dict:
+    side = 1.0 / 0.3
+    res = max(8, round(math.sqrt(n_target) / side))
+    base = dict(case="square", box=(side, side), resolution=res, we=1.0, re=100.0,
+                rho_ratio=1.0, mu_ratio=1.0)
+    base.update(overrides)
+    cfg = config.make(**base)
+    sim = Simulation(cfg)
+    sim.advance(1e9, max_steps=3)  # compile the kernels
+    a0, t0 = sim.acoustic_steps, time.perf_counter()
+    while sim.acoustic_steps - a0 < steps:
+        sim.advance(1e9, max_steps=1)
+    import taichi as ti
+
+    ti.sync()
+    wall = time.perf_counter() - t0
+    k = sim.acoustic_steps - a0
+    return dict(n=sim.n, resolution=res, steps=k, outer_steps=sim.step, wall_s=wall,
+                particle_steps_per_s=sim.n * k / wall)

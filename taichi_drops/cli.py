@@ -1,0 +1,127 @@
+"""Command line: argument parsing only; everything else is the package API.
+
+taichi-drops [run] --preset NAME ...   a collision from a preset (the default command)
+taichi-drops validate CASE ...         analytic validation cases (JSON + table)
+taichi-drops bench ...                 particle-steps/s on the square-droplet case
+taichi-drops presets                   list the presets
+Bad input prints one line naming the field and what is allowed, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from .config import ConfigError
+
+COMMANDS = ("run", "validate", "bench", "presets")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, status 2, no usage dump
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _runtime_args(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("runtime")
+    g.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "auto"),
+                   help="Taichi backend (auto: a CUDA GPU if present, else the CPU); default cpu")
+    g.add_argument("--fp", type=int, default=64, choices=(32, 64),
+                   help="floating-point precision in bits; default 64")
+    g.add_argument("--threads", type=int, default=None,
+                   help="CPU threads (default: all cores)")
+
+
+def _config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any config key (repeatable); 'taichi-drops presets --keys' "
+                   "lists them")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="taichi-drops", description="Binary drop collisions (water in air, 2D) "
+                 "with two-phase SPH. Units: drop diameter D, relative speed U, water density.")
+    sub = ap.add_subparsers(dest="command", parser_class=_Parser)
+
+    r = sub.add_parser("run", help="simulate a collision from a preset")
+    r.add_argument("--preset", default="stretching",
+                   help="preset name (see 'taichi-drops presets') or path to a TOML file")
+    r.add_argument("--we", type=float, help="Weber number rho d_s u^2/sigma, > 0")
+    r.add_argument("--x", type=float, help="impact parameter 2X/(d_l+d_s), in [0, 1)")
+    r.add_argument("--delta", type=float, help="size ratio d_s/d_l, in (0, 1]")
+    r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0")
+    r.add_argument("--resolution", type=int, help="particles per large-drop diameter, >= 6")
+    r.add_argument("--t-end", type=float, help="end time in units D/U, > 0")
+    r.add_argument("--out", default=None, help="output folder (default runs/PRESET)")
+    r.add_argument("--max-steps", type=int, default=None,
+                   help="stop after this many outer steps (smoke tests)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    _config_args(r)
+    _runtime_args(r)
+
+    v = sub.add_parser("validate", help="run a validation case against its analytic value")
+    v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "
+                   "collision or all")
+    v.add_argument("--sigma", type=float, help="laplace/oscillation: surface tension (units "
+                   "rho_L U^2 D), > 0; default: the case's set")
+    v.add_argument("--resolution", type=int, help="particles per diameter (default: the case's)")
+    v.add_argument("--t-end", type=float, help="end time in units D/U (default: the case's)")
+    v.add_argument("--json", default=None, help="write the results here (default "
+                   "validation-results/CASE.json)")
+    _config_args(v)
+    _runtime_args(v)
+
+    b = sub.add_parser("bench", help="particle-steps/s of the full step (square droplet)")
+    b.add_argument("--sizes", default="20000,50000,100000",
+                   help="comma-separated particle counts; default 20000,50000,100000")
+    b.add_argument("--steps", type=int, default=200, help="timed acoustic steps per size")
+    b.add_argument("--reference", default=None,
+                   help="path of the reference probe script (../shared/bench/ti_probe.py)")
+    b.add_argument("--json", default=None, help="write the figures to this file")
+    _config_args(b)
+    _runtime_args(b)
+
+    pr = sub.add_parser("presets", help="list the presets")
+    pr.add_argument("--keys", action="store_true", help="list every config key instead")
+    return ap
+
+
+def _parse(argv: list[str]) -> argparse.Namespace:
+    if not argv or argv[0] not in (*COMMANDS, "-h", "--help"):
+        argv = ["run", *argv]
+    return build_parser().parse_args(argv)
+
+
+def _fail(msg: str) -> int:
+    print(f"taichi-drops: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse(list(sys.argv[1:] if argv is None else argv))
+    try:
+        if args.command == "presets":
+            from . import presets
+
+            if args.keys:
+                from .config import docs
+
+                for k, d, doc in docs():
+                    print(f"{k:22s} {d!s:24s} {doc}")
+            else:
+                for name, desc in presets.describe():
+                    print(f"{name:24s} {desc}")
+            return 0
+        if getattr(args, "threads", None) is not None and args.threads < 1:
+            raise ConfigError(f"threads: must be >= 1, got {args.threads}")
+        from . import commands
+
+        return int(getattr(commands, args.command)(args) or 0)
+    except ConfigError as e:
+        return _fail(str(e))
+    except KeyboardInterrupt:
+        print("taichi-drops: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,188 @@
+"""Implementations of the CLI commands (host glue: runtime, progress, files)."""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from . import config as config_mod
+from . import runtime
+from .config import ConfigError
+
+
+def _init(args: argparse.Namespace) -> runtime.Runtime:
+    return runtime.init(args.arch, args.fp, args.threads)
+
+
+# ---------------------------------------------------------------------------------------------
+def run(args: argparse.Namespace) -> int:
+    from . import presets
+
+    over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end")
+            if getattr(args, k) is not None}
+    over.update(config_mod.parse_set(args.set))
+    cfg = config_mod.make(presets.load(args.preset), **over)
+    name = Path(args.preset).stem
+    out = Path(args.out or Path("runs") / name)
+    rt = _init(args)
+
+    from .analysis.fragments import FragmentLabeler, fragments
+    from .initial import lattice_box
+    from .simulation import BlowUp, Simulation
+
+    sim = Simulation(cfg)
+    if not args.quiet:
+        print(f"taichi-drops: {name}: {cfg.description or cfg.case} | We {cfg.we:g}, x {cfg.x:g}, "
+              f"Delta {cfg.delta:g}, Re {cfg.reynolds:.0f}, {cfg.resolution}/D, {sim.n} particles,"
+              f" {rt.arch} fp{rt.fp}", file=sys.stderr)
+    error = ""
+    try:
+        _advance_with_progress(sim, cfg.t_end, args.max_steps, args.quiet)
+    except BlowUp as e:
+        error = str(e)
+    sim.solver.grid.rebuild()
+    FragmentLabeler(sim.state, sim.solver.grid).label()
+    fr = fragments(sim.snapshot(), lattice_box(cfg))
+    big = [f for f in fr if f.n >= 5]
+    summary = dict(preset=name, t=sim.t, outer_steps=sim.step, acoustic_steps=sim.acoustic_steps,
+                   particles=sim.n, wall_s=sim.wall,
+                   particle_steps_per_s=sim.particle_steps_per_s, error=error,
+                   fragments=[dict(mass=f.mass, n=f.n, centroid=f.centroid.tolist(),
+                                   velocity=f.velocity.tolist(), composition=f.composition)
+                              for f in big])
+    out.mkdir(parents=True, exist_ok=True)
+    _write_json(out / "config.json", config_mod.to_dict(cfg))
+    _write_json(out / "summary.json", summary)
+    _write_json(out / "diagnostics.json", sim.diag.rows)
+    print(f"t = {sim.t:.3f}: {len(big)} liquid fragment(s) of >= 5 particles; "
+          f"{sim.particle_steps_per_s:.3g} particle-steps/s; results in {out}/")
+    if error:
+        print(f"taichi-drops: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _advance_with_progress(sim, t_end: float, max_steps: int | None, quiet: bool) -> None:
+    if quiet:
+        sim.advance(t_end, max_steps=max_steps)
+        return
+    from rich.progress import (BarColumn, Progress, TextColumn, TimeElapsedColumn,
+                               TimeRemainingColumn)
+
+    cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f}"), BarColumn(),
+            TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
+            TimeRemainingColumn())
+    steps = [0]
+    with Progress(*cols, transient=False) as prog:
+        task = prog.add_task("run", total=t_end, info="")
+
+        def cb(s) -> None:
+            steps[0] += 1
+            if steps[0] % 5 == 0 or s.t >= t_end:
+                info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | "
+                        f"N {s.n} | {s.particle_steps / max(time.perf_counter() - t0, 1e-9):.3g}"
+                        " p-steps/s")
+                prog.update(task, completed=s.t, info=info)
+
+        t0 = time.perf_counter()
+        sim.advance(t_end, callback=cb, max_steps=max_steps)
+        prog.update(task, completed=sim.t)
+
+
+def _write_json(path: Path, data) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=float))
+    tmp.replace(path)
+
+
+# ---------------------------------------------------------------------------------------------
+def validate(args: argparse.Namespace) -> int:
+    from .validation import registry, save_json
+
+    reg = registry()
+    cases = list(reg) if args.case == "all" else [args.case]
+    for c in cases:
+        if c not in reg:
+            raise ConfigError(f"case: unknown validation case {c!r}; choose one of "
+                              f"{', '.join(reg)} or all")
+    over = config_mod.parse_set(args.set)
+    if over:
+        config_mod.make(**over)  # validate the keys before any run
+    for k in ("sigma", "resolution", "t_end"):
+        v = getattr(args, k)
+        if v is not None and v <= 0:
+            raise ConfigError(f"{k.replace('_', '-')}: must be > 0, got {v}")
+    _init(args)
+    results = []
+    for c in cases:
+        fn = reg[c]
+        params = inspect.signature(fn).parameters
+        kw = {k: getattr(args, k) for k in ("sigma", "resolution", "t_end")
+              if getattr(args, k) is not None and k in params}
+        if any(p.kind == p.VAR_KEYWORD for p in params.values()):
+            kw.update(over)
+        results += fn(**kw)
+    _print_table(results)
+    path = Path(args.json or Path("validation-results") / f"{args.case}.json")
+    save_json(results, path)
+    print(f"results written to {path}")
+    return 0 if all(r.passed for r in results) else 1
+
+
+def _print_table(results) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title="taichi-drops validation")
+    for col in ("case", "quantity", "measured", "expected", "rel. error", "tolerance", "passed"):
+        t.add_column(col)
+    for r in results:
+        fmt = lambda v: "" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.4g}"  # noqa: E731
+        t.add_row(r.case, r.quantity, fmt(r.measured), fmt(r.expected), fmt(r.rel_error),
+                  fmt(r.tolerance), "yes" if r.passed else "NO")
+    Console().print(t)
+
+
+# ---------------------------------------------------------------------------------------------
+def bench(args: argparse.Namespace) -> int:
+    from .bench import square_droplet
+
+    try:
+        sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
+    except ValueError:
+        raise ConfigError(f"sizes: expected comma-separated integers, got {args.sizes!r}") from None
+    if not sizes or min(sizes) < 1000:
+        raise ConfigError(f"sizes: each size must be >= 1000 particles, got {args.sizes!r}")
+    if args.steps < 10:
+        raise ConfigError(f"steps: must be >= 10, got {args.steps}")
+    if args.reference and not Path(args.reference).is_file():
+        raise ConfigError(f"reference: no such file {args.reference!r}")
+    over = config_mod.parse_set(args.set)
+    rt = _init(args)
+    rows = [square_droplet(n, args.steps, **over) for n in sizes]
+    ref = None
+    if args.reference:
+        cmd = [sys.executable, args.reference, "--n", str(max(sizes) // 2), "--steps", "200",
+               "--threads", str(rt.threads), "--fp", str(rt.fp), "--arch", rt.arch]
+        done = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        ref = json.loads(done.stdout.strip().splitlines()[-1])
+    print(f"{'particles':>10} {'acoustic steps':>15} {'wall s':>8} {'particle-steps/s':>17}"
+          + ("  ratio to probe" if ref else ""))
+    for row in rows:
+        if ref:
+            row["ratio_to_probe"] = row["particle_steps_per_s"] / ref["particle_steps_per_s"]
+        print(f"{row['n']:>10} {row['steps']:>15} {row['wall_s']:>8.2f} "
+              f"{row['particle_steps_per_s']:>17.4g}"
+              + (f"  {row['ratio_to_probe']:.3f}" if ref else ""))
+    if ref:
+        print(f"probe ({ref['N']} particles): {ref['particle_steps_per_s']:.4g} particle-steps/s")
+    res = dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, rows=rows, probe=ref)
+    if args.json:
+        _write_json(Path(args.json), res)
+    return 0

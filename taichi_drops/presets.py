@@ -1,0 +1,42 @@
+"""Find presets by name (the packaged copy of ``presets/``) or by path to a user's TOML file."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from .config import Config, ConfigError, load_toml
+
+_HERE = Path(__file__).resolve().parent
+
+
+def preset_dir() -> Path:
+    """Installed wheels carry ``taichi_drops/presets``; a source checkout has ``presets/``."""
+    packaged = _HERE / "presets"
+    return packaged if packaged.is_dir() else _HERE.parent / "presets"
+
+
+def names() -> list[str]:
+    return sorted(p.stem for p in preset_dir().glob("*.toml"))
+
+
+def describe() -> list[tuple[str, str]]:
+    out = []
+    for n in names():
+        data = tomllib.loads((preset_dir() / f"{n}.toml").read_text())
+        out.append((n, str(data.get("description", ""))))
+    return out
+
+
+def load(name_or_path: str, base: Config | None = None) -> Config:
+    """A preset by name, or a TOML file by path."""
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ConfigError(f"preset: no such file {name_or_path!r}")
+        return load_toml(p, base)
+    f = preset_dir() / f"{name_or_path}.toml"
+    if not f.is_file():
+        raise ConfigError(f"preset: unknown preset {name_or_path!r}; choose one of "
+                          f"{', '.join(names())} or give a path to a .toml file")
+    return load_toml(f, base)

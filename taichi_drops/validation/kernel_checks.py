@@ -1,0 +1,116 @@
+"""Kernel and neighbour-search properties (the building blocks, tested by their properties).
+
+- the Yang-Liu kernel integrates to 1 in 2D (midpoint quadrature, and in Taichi);
+- the symmetric gradient (eq. 14) is antisymmetric for unequal h: grad_i W_ij = -grad_j W_ji;
+- the cell search finds exactly the brute-force pairs r < 2 max(h_i, h_j) in a periodic box.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from ..sph.kernel import dw_bar, w, w_np
+from ..sph.neighbors import CellGrid, min_image
+from ..state import ParticleState
+from . import Result
+
+
+def integral_numpy(n: int = 801) -> float:
+    g = np.linspace(-2.0, 2.0, n + 1)
+    c = 0.5 * (g[1:] + g[:-1])
+    xx, yy = np.meshgrid(c, c)
+    return float(w_np(np.hypot(xx, yy), 1.0).sum() * (g[1] - g[0]) ** 2)
+
+
+@ti.kernel
+def _integral_taichi(n: ti.i32, h: float) -> float:
+    s = 0.0
+    dx = 4.0 * h / n
+    for i, j in ti.ndrange(n, n):
+        x = -2.0 * h + (i + 0.5) * dx
+        y = -2.0 * h + (j + 0.5) * dx
+        s += w(ti.sqrt(x * x + y * y), h) * dx * dx
+    return s
+
+
+@ti.kernel
+def _antisym(xs: ti.types.ndarray(), hs: ti.types.ndarray()) -> float:
+    worst = 0.0
+    for k in range(xs.shape[0] - 1):
+        d = ti.Vector([xs[k, 0] - xs[k + 1, 0], xs[k, 1] - xs[k + 1, 1]])
+        r = d.norm()
+        gij = dw_bar(r, hs[k], hs[k + 1]) / r * d
+        gji = dw_bar(r, hs[k + 1], hs[k]) / r * (-d)
+        ti.atomic_max(worst, (gij + gji).norm() / ti.max(gij.norm(), 1e-300))
+    return worst
+
+
+@ti.data_oriented
+class _Counter:
+    def __init__(self, state, grid):
+        self.state, self.grid = state, grid
+        self.cnt = ti.field(ti.i32, state.capacity)
+        self.ids = ti.field(ti.i64, state.capacity)
+
+    @ti.func
+    def _t(self, i, j, d, r, ret: ti.template()):
+        ret += ti.Vector([1, self.state.P[j].pid], ti.i64)
+
+    @ti.kernel
+    def count(self):
+        for i in range(self.state.n_active[None]):
+            acc = ti.Vector([0, 0], ti.i64)
+            self.grid.for_each(i, self._t, acc)
+            self.cnt[i] = ti.cast(acc[0], ti.i32)
+            self.ids[i] = acc[1]
+
+
+def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1) -> int:
+    """Number of particles whose cell-search neighbour set differs from brute force."""
+    rng = np.random.default_rng(seed)
+    x = rng.random((n, 2)) * np.array(box)
+    h = h0 * (1.0 + 0.5 * rng.random(n))
+    st = ParticleState(n)
+    st.load(dict(x=x, h=h, m=np.ones(n), rho=np.ones(n), rho0=np.ones(n),
+                 phase=np.zeros(n, np.int32)))
+    grid = CellGrid(st, box, h.max(), skin=0.1)
+    grid.rebuild()
+    c = _Counter(st, grid)
+    c.count()
+    snap = st.snapshot(("x", "h", "pid"))
+    xs, hs, pid = snap["x"], snap["h"], snap["pid"].astype(np.int64)
+    d = xs[:, None, :] - xs[None, :, :]
+    d -= np.array(box) * np.round(d / np.array(box))
+    r = np.linalg.norm(d, axis=2)
+    hit = r < 2.0 * np.maximum(hs[:, None], hs[None, :])
+    cnt_bf = hit.sum(1)
+    ids_bf = (hit * pid[None, :]).sum(1)
+    cnt = c.cnt.to_numpy()[:n]
+    ids = c.ids.to_numpy()[:n]
+    return int(np.sum((cnt != cnt_bf) | (ids != ids_bf)))
+
+
+def run(**_) -> list[Result]:
+    rng = np.random.default_rng(0)
+    xs = rng.random((2000, 2)) * 0.1
+    hs = 0.03 + 0.03 * rng.random(2000)
+    _ = min_image  # the cell search below uses it through CellGrid
+    mism = neighbour_mismatch()
+    return [
+        Result("kernel", "integral of W (numpy quadrature)", integral_numpy(), 1.0, 1e-4),
+        Result("kernel", "integral of W (Taichi quadrature)", _integral_taichi(800, 0.7), 1.0,
+               1e-4),
+        Result("kernel", "gradient antisymmetry |g_ij + g_ji|/|g_ij| (unequal h)",
+               _antisym(xs, hs), 0.0, 1e-12),
+        Result("kernel", "particles whose cell-search neighbours differ from brute force",
+               float(mism), 0.0, 0.0, extra=dict(n=3000)),
+        Result("kernel", "lattice kernel sum (h = 1.3 dx) vs continuous 1",
+               float(_lattice(1.3)), 1.0, 0.1, note="reference sigma_0 of the density re-init"),
+    ]
+
+
+def _lattice(hf: float) -> float:
+    from ..sph.kernel import lattice_sum
+
+    return lattice_sum(hf) if math.isfinite(hf) else math.nan

@@ -1,0 +1,87 @@
+"""Mode-2 capillary oscillation of a drop started with the velocity u = A (x, -y) (METHOD §4.3).
+
+omega_2^2 = 6 sigma / ((rho_L + rho_G) R^3) (2D, inviscid, two fluids); viscous decay rate
+beta_2 = 4 nu / R^2 (Lamb's dissipation method in 2D). The sigma = 0 control must show no
+restoring force: the anisotropy keeps its sign.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import config
+from ..initial import lattice_box
+from ..simulation import Simulation
+from . import Result, check
+from .common import anisotropy
+
+R = 0.5
+
+
+def period_theory(sigma: float, rho_gas: float) -> float:
+    return 2 * math.pi / math.sqrt(6 * sigma / ((1.0 + rho_gas) * R**3))
+
+
+def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
+           sample: float = 0.02, **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
+    st = "csf" if sigma > 0 else "none"
+    cfg = config.make(case="drop", we=1.0 / sigma if sigma > 0 else 1.0, surface_tension=st,
+                      re=overrides.pop("re", 1000.0), box=overrides.pop("box", (3.0, 3.0)),
+                      resolution=resolution, mode2=amplitude, t_end=t_end, **overrides)
+    sim = Simulation(cfg)
+    box = lattice_box(cfg)
+    ts = np.arange(0.0, t_end + 1e-9, sample)
+    a = []
+    for t in ts:
+        sim.advance(t)
+        a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
+    return ts, np.array(a), sim
+
+
+def fit(ts: np.ndarray, a: np.ndarray) -> tuple[float, float, int]:
+    """Period from zero crossings (linear interpolation) and decay from the peak envelope."""
+    s = np.sign(a[1:])
+    idx = np.nonzero(s[1:] * s[:-1] < 0)[0] + 1  # crossing between samples idx and idx+1
+    tc = ts[idx] - a[idx] * (ts[idx + 1] - ts[idx]) / (a[idx + 1] - a[idx])
+    period = 2.0 * float(np.mean(np.diff(tc))) if len(tc) >= 2 else float("nan")
+    # peaks of |a| between crossings
+    bounds = np.concatenate([[0], idx, [len(a) - 1]])
+    pk_t, pk_a = [], []
+    for lo, hi in zip(bounds[:-1], bounds[1:]):
+        if hi - lo > 2:
+            k = lo + int(np.argmax(np.abs(a[lo:hi])))
+            if lo < k < hi - 1:
+                pk_t.append(ts[k])
+                pk_a.append(abs(a[k]))
+    beta = float(-np.polyfit(pk_t, np.log(pk_a), 1)[0]) if len(pk_t) >= 2 else float("nan")
+    return period, beta, len(tc)
+
+
+def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
+        control: bool = True, **overrides) -> list[Result]:
+    cfg0 = config.make(case="drop", we=1 / sigma)
+    T = period_theory(sigma, cfg0.rho_gas)
+    re = overrides.get("re", 1000.0)
+    ts, a, sim = series(sigma, resolution, periods * T, **overrides)
+    period, beta, ncross = fit(ts, a)
+    nu = 1.0 / re
+    beta_visc = 4 * nu / R**2
+    extra = dict(crossings=ncross, n=sim.n, wall=sim.wall, beta_measured=beta,
+                 beta_viscous=beta_visc, particle_steps_per_s=sim.particle_steps_per_s)
+    out = [Result("oscillation", f"mode-2 period sigma={sigma:g} N={resolution}", period, T,
+                  0.05, goal=0.02, extra=extra)]
+    if math.isfinite(beta):
+        out.append(Result("oscillation", "decay rate / (4 nu/R^2) (reported; goal within 2x)",
+                          beta / beta_visc, 1.0, math.inf, goal=1.0, extra=extra))
+    if control:
+        ts0, a0, sim0 = series(0.0, resolution, min(periods, 1.6) * T, **overrides)
+        later = ts0 > 0.1 * T
+        no_cross = bool(np.all(a0[later] > 0))
+        grows = bool(a0[-1] >= 0.8 * a0.max())
+        out.append(check("oscillation", "sigma=0 control: no restoring force "
+                         "(anisotropy keeps its sign and does not fall back)",
+                         no_cross and grows, float(a0[-1] / a0.max()),
+                         note=f"a(end)/a(max) = {a0[-1] / a0.max():.3f}; min a = {a0[later].min():.3g}"))
+    return out

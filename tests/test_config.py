@@ -1,0 +1,70 @@
+"""Config strictness and the command line's bad-input contract (one line, exit status 2)."""
+
+import subprocess
+import sys
+
+import pytest
+
+from taichi_drops import config, presets
+from taichi_drops.config import ConfigError
+
+
+def test_defaults_are_water_air():
+    c = config.make()
+    assert c.rho_gas == pytest.approx(1.2 / 998)
+    assert c.mu_gas / c.mu_liquid == pytest.approx(1.8e-5 / 1.0e-3)
+    assert c.sigma == pytest.approx(1 / 30)
+    assert c.reynolds == pytest.approx(30**0.5 / 3.7e-3)
+
+
+@pytest.mark.parametrize("bad, field", [
+    (dict(we=0), "we"), (dict(x=1.0), "x"), (dict(x=-0.1), "x"), (dict(delta=0), "delta"),
+    (dict(delta=1.5), "delta"), (dict(resolution=3), "resolution"), (dict(t_end=-1), "t_end"),
+    (dict(wee=3), "wee"), (dict(resolution="many"), "resolution"), (dict(box="1"), "box"),
+    (dict(pressure="magic"), "pressure"), (dict(box=(0.3, 0.3)), "box"),
+])
+def test_bad_values_name_the_field(bad, field):
+    with pytest.raises(ConfigError, match=f"^{field}:"):
+        config.make(**bad)
+
+
+def test_did_you_mean():
+    with pytest.raises(ConfigError, match="did you mean 'resolution'"):
+        config.make(resolutoin=20)
+
+
+def test_presets_all_load():
+    names = presets.names()
+    for n in ("coalescence", "reflexive", "satellites", "offcentre-coalescence",
+              "offcentre-separation", "stretching", "unequal", "unequal-quarter",
+              "unequal-stretching"):
+        assert n in names
+        cfg = presets.load(n)
+        assert cfg.description
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "taichi_drops", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--preset", "nope"], "unknown preset"),
+    (["--preset", "stretching", "--we", "-3"], "we:"),
+    (["--preset", "stretching", "--set", "x=1.2"], "x:"),
+    (["--preset", "stretching", "--set", "sigmaa=1"], "unknown config key"),
+    (["validate", "nothing"], "unknown validation case"),
+    (["bench", "--sizes", "ten"], "sizes:"),
+])
+def test_cli_bad_input_one_line_status_2(args, needle, tmp_path):
+    p = _cli(*args, "--out", str(tmp_path / "o")) if args[0] == "--preset" else _cli(*args)
+    assert p.returncode == 2, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], p.stderr
+    assert "Traceback" not in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_presets_lists_names():
+    p = _cli("presets")
+    assert p.returncode == 0 and "stretching" in p.stdout and "Fig. 11" in p.stdout

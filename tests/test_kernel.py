@@ -1,0 +1,37 @@
+"""Kernel and neighbour search by their properties (validation case `kernel`)."""
+
+import numpy as np
+
+from taichi_drops.sph.kernel import dw_np, lattice_sum, w_np
+from taichi_drops.validation import kernel_checks
+
+
+def test_kernel_case_passes():
+    results = kernel_checks.run()
+    failed = [(r.quantity, r.measured) for r in results if not r.passed]
+    assert not failed, failed
+
+
+def test_kernel_is_c2_and_compact():
+    h = 1.0
+    eps = 1e-7
+    for s in (1.0, 2.0):
+        r = s * h
+        assert abs(w_np(r - eps, h) - w_np(r + eps, h)) < 1e-6
+        assert abs(dw_np(r - eps, h) - dw_np(r + eps, h)) < 1e-6
+        # second derivative continuous too (C2): compare one-sided slopes of dW
+        d2l = (dw_np(r - eps, h) - dw_np(r - 2 * eps, h)) / eps
+        d2r = (dw_np(r + 2 * eps, h) - dw_np(r + eps, h)) / eps
+        assert abs(d2l - d2r) < 1e-3
+    assert w_np(2.0 * h, h) == 0.0
+    # non-zero slope at the origin keeps close particles apart (Yang-Liu)
+    assert dw_np(0.0, h) < 0.0
+
+
+def test_neighbour_search_detects_a_wrong_radius():
+    # the brute-force comparison can fail: a grid built for too small an h misses pairs
+    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03) == 0
+
+
+def test_lattice_sum_scale_free():
+    assert np.isclose(lattice_sum(1.3), 1.0650, atol=1e-3)
