@@ -5,7 +5,7 @@ Two-level time stepping after SPHinXsys (METHOD §0.2). One *outer* step of size
   2. surface tension (colour gradient, curvature, CSF force) and viscosity, held fixed;
   3. n acoustic steps dt = Dt/n, each:  rho += dt/2 Drho; p = EOS; x += dt/2 u;
      pressure + dissipation; u += dt a; x += dt/2 u; Drho; rho += dt/2 Drho;
-  4. position shift.
+  4. position shift (accumulated in the last acoustic step's density-rate pass).
 Physics only: no files, windows or clocks.
 """
 
@@ -21,7 +21,6 @@ from .sph.kernel import SUPPORT, dw_bar, lattice_sum, w_bar
 from .sph.neighbors import CellGrid
 from .state import LIQUID, ParticleState
 
-NSTAT = 8  # max|u|, max|a|, max|f|, min h, max nu, liquid mass, gas mass, max|drift|
 
 
 @ti.data_oriented
@@ -32,7 +31,7 @@ class Solver:
         self.cfg = cfg
         self.state = state
         self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
-        self.grid = CellGrid(state, lattice_box(cfg), (h_max or cfg.h) * self.hs, cfg.skin)
+        self.grid = CellGrid(state, lattice_box(cfg), h_max or cfg.h, cfg.skin)
         self.c = cfg.c_sound
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
@@ -49,7 +48,7 @@ class Solver:
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table)
         self.shift_c = cfg.shift
-        self.stats = ti.field(float, NSTAT)
+        self.stats = [ti.field(float, ()) for _ in range(5)]
         self.totals = ti.field(float, 8)
 
     # ------------------------------------------------------------------------------------
@@ -70,17 +69,23 @@ class Solver:
     @ti.func
     def _t_reinit(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
-        ret += continuity.reinit_weight(P[j].m, P[j].rho0, w_bar(r, P[i].h, P[j].h))
+        ret[0] += continuity.reinit_weight(P[j].m, P[j].rho0, w_bar(r, P[i].h, P[j].h))
+        if P[j].phase != P[i].phase:
+            ret[1] = 1.0
 
     @ti.kernel
-    def density_reinit(self):
+    def density_reinit(self, reinit: ti.template()):
+        """Interface flag (another phase within 2 st_support h) and, if ``reinit``, the
+        volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            s = 0.0
-            self.grid.for_each(i, self._t_reinit, s)
-            P[i].aux = P[i].rho0 * s / self.s0
-        for i in range(self.state.n_active[None]):
-            P[i].rho = P[i].aux
+            s = ti.Vector([0.0, 0.0])
+            self.grid.for_each_within(i, self.hs, self._t_reinit, s)
+            P[i].aux = P[i].rho0 * s[0] / self.s0
+            P[i].near = ti.cast(s[1], ti.i32)
+        if ti.static(reinit):
+            for i in range(self.state.n_active[None]):
+                P[i].rho = P[i].aux
 
     # ------------------------------------------------------------------------------------
     # 2. outer-level forces: surface tension and viscosity
@@ -104,8 +109,11 @@ class Solver:
     def colour_gradient(self):
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            acc = ti.Vector([0.0, 0.0, 0.0, 0.0])  # G_x, G_y, sum V c W, sum V W
-            self.grid.for_each_within(i, self.hs, self._t_colour, acc)
+            acc = ti.Vector([0.0, 0.0, 0.0, 1.0])  # G_x, G_y, sum V c W, sum V W
+            acc[2] = ti.cast(P[i].phase, float)  # far from the interface: c = own colour
+            if P[i].near:
+                acc[3] = 0.0
+                self.grid.for_each_within(i, self.hs, self._t_colour, acc)
             g = ti.Vector([acc[0], acc[1]])
             gm = g.norm()
             P[i].dist = self.hs * P[i].h * surface_tension.interface_distance(
@@ -138,56 +146,60 @@ class Solver:
                     P[i].kappa = k
 
     @ti.func
-    def _t_smooth(self, i, j, d, r, ret: ti.template()):
-        P = ti.static(self.state.P)
-        if P[j].n.norm_sqr() > 0.0:
-            wgt = w_bar(r, self.hs * P[i].h, self.hs * P[j].h) * self.vol(j) * P[j].gmag
-            ret += ti.Vector([wgt * P[j].kappa, wgt])
-
-    @ti.kernel
-    def smooth_curvature(self):
-        """kappa_i <- sum_j W_ij V_j |G_j| kappa_j / sum_j W_ij V_j |G_j| (valid j, self included)."""
-        P = ti.static(self.state.P)
-        for i in range(self.state.n_active[None]):
-            P[i].aux = 0.0
-            if P[i].gmag > 0.0:
-                s = ti.Vector([0.0, 0.0])
-                self.grid.for_each_within(i, self.hs, self._t_smooth, s)
-                if s[1] > 0.0:
-                    P[i].aux = s[0] / s[1]
-        for i in range(self.state.n_active[None]):
-            P[i].kappa = P[i].aux
-
-    @ti.func
     def _t_outer(self, i, j, d, r, ret: ti.template()):
+        """Surface-tension sum, smoothed curvature and viscosity of i, in one pass.
+
+        ret = (CSF sum x, y; viscous acceleration x, y; sum W V |G| kappa; sum W V |G|).
+        """
         P = ti.static(self.state.P)
-        if r > 0.0:
+        if ti.static(self.st_on):
+            if ti.static(self.smooth):
+                # kappa_i <- sum_j W V_j |G_j| kappa_j / sum_j W V_j |G_j| (valid j, self too)
+                if P[j].n.norm_sqr() > 0.0:
+                    wgt = w_bar(r, self.hs * P[i].h, self.hs * P[j].h) * self.vol(j) * P[j].gmag
+                    ret[4] += wgt * P[j].kappa
+                    ret[5] += wgt
+        if r > 0.0 and r < SUPPORT * ti.max(P[i].h, P[j].h):
             dwr = dw_bar(r, P[i].h, P[j].h)
             grad = dwr / r * d
             if ti.static(self.st_on):
                 if P[i].phase != P[j].phase:
-                    Vi = self.vol(i)
-                    ret += (self.sigma * P[i].kappa / Vi) * surface_tension.force_pair(
-                        Vi, self.vol(j), ti.cast(P[i].phase, float),
+                    g = surface_tension.force_pair(
+                        self.vol(i), self.vol(j), ti.cast(P[i].phase, float),
                         ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad)
+                    ret[0] += g[0]
+                    ret[1] += g[1]
             if ti.static(self.visc_on):
-                ret += viscosity.morris(P[j].m, P[i].rho, P[j].rho, self.mu(i), self.mu(j),
-                                        P[i].u - P[j].u, d, r, dwr, P[i].h, P[j].h)
+                a = viscosity.morris(P[j].m, P[i].rho, P[j].rho, self.mu(i), self.mu(j),
+                                     P[i].u - P[j].u, d, r, dwr, P[i].h, P[j].h)
+                ret[2] += a[0]
+                ret[3] += a[1]
 
     @ti.kernel
     def outer_forces(self):
+        """f_i = sigma kappa_i / V_i * CSF sum (eq. 16, third term) + Morris viscosity."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            f = ti.Vector([0.0, 0.0])
-            self.grid.for_each(i, self._t_outer, f)
-            P[i].f = f
+            acc = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+            if P[i].near:  # curvature smoothing reaches 2 st_support h
+                self.grid.for_each_within(i, self.hs, self._t_outer, acc)
+            else:
+                self.grid.for_each(i, self._t_outer, acc)
+            kappa = P[i].kappa
+            if ti.static(self.smooth):
+                kappa = 0.0
+                if P[i].gmag > 0.0 and acc[5] > 0.0:
+                    kappa = acc[4] / acc[5]
+            P[i].aux = kappa
+            st = self.sigma * kappa / self.vol(i) * ti.Vector([acc[0], acc[1]])
+            P[i].f = st + ti.Vector([acc[2], acc[3]])
+        for i in range(self.state.n_active[None]):
+            P[i].kappa = P[i].aux
 
     def update_outer_forces(self) -> None:
         if self.st_on:
             self.colour_gradient()
             self.curvature()
-            if self.smooth:
-                self.smooth_curvature()
         self.outer_forces()
 
     # ------------------------------------------------------------------------------------
@@ -249,69 +261,62 @@ class Solver:
 
     @ti.func
     def _t_drho(self, i, j, d, r, ret: ti.template()):
+        """ret = (Drho_i, sum_j V_j grad W_ij x, y): the second part feeds the position shift."""
         P = ti.static(self.state.P)
         if r > 0.0:
             dwr = dw_bar(r, P[i].h, P[j].h)
             grad = dwr / r * d
-            ret += continuity.rate_pair(P[i].rho, self.vol(j), P[i].u, P[j].u, P[i].p, P[j].p,
-                                        P[i].rho0 * self.c, P[j].rho0 * self.c,
-                                        P[i].phase == P[j].phase, grad, dwr)
+            Vj = self.vol(j)
+            ret[0] += continuity.rate_pair(P[i].rho, Vj, P[i].u, P[j].u, P[i].p, P[j].p,
+                                           P[i].rho0 * self.c, P[j].rho0 * self.c,
+                                           P[i].phase == P[j].phase, grad, dwr)
+            sh = shift.shift_pair(Vj, grad)
+            ret[1] += sh[0]
+            ret[2] += sh[1]
 
     @ti.kernel
-    def density_rate(self, dt: float):
-        """Drho (continuity with Riemann terms), then rho += dt/2 Drho."""
+    def density_rate(self, dt: float, shift_coeff: float):
+        """Drho (continuity with Riemann terms), then rho += dt/2 Drho.
+
+        With shift_coeff > 0 (last acoustic step of an outer step) the same pass also gives
+        the position shift dr_i = -C h_i^2 sum_j V_j grad W_ij, applied once all sums are done.
+        """
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            s = 0.0
+            s = ti.Vector([0.0, 0.0, 0.0])
             self.grid.for_each(i, self._t_drho, s)
-            P[i].drho = s
+            P[i].drho = s[0]
+            P[i].dr = -shift_coeff * P[i].h * P[i].h * ti.Vector([s[1], s[2]])
         for i in range(self.state.n_active[None]):
             P[i].rho += 0.5 * dt * P[i].drho
+            P[i].x += P[i].dr
 
-    def acoustic_step(self, dt: float) -> None:
+    def acoustic_step(self, dt: float, shift_coeff: float = 0.0) -> None:
         self.half_step_density_position(dt)
         self.pressure_forces()
         self.kick_drift(dt)
-        self.density_rate(dt)
-
-    # ------------------------------------------------------------------------------------
-    # 4. position shift
-    @ti.func
-    def _t_shift(self, i, j, d, r, ret: ti.template()):
-        P = ti.static(self.state.P)
-        if r > 0.0:
-            ret += shift.shift_pair(self.vol(j), dw_bar(r, P[i].h, P[j].h) / r * d)
-
-    @ti.kernel
-    def position_shift(self, coeff: float):
-        P = ti.static(self.state.P)
-        for i in range(self.state.n_active[None]):
-            s = ti.Vector([0.0, 0.0])
-            self.grid.for_each(i, self._t_shift, s)
-            P[i].dr = -coeff * P[i].h * P[i].h * s
-        for i in range(self.state.n_active[None]):
-            P[i].x += P[i].dr
+        self.density_rate(dt, shift_coeff)
 
     # ------------------------------------------------------------------------------------
     # reductions (stay on the device; a few numbers come back)
     @ti.kernel
     def _reduce_stats(self):
         P = ti.static(self.state.P)
-        for k in range(NSTAT):
-            self.stats[k] = 0.0
-        self.stats[3] = 1e30
-        for i in range(self.state.n_active[None]):
-            ti.atomic_max(self.stats[0], P[i].u.norm())
-            ti.atomic_max(self.stats[1], P[i].a.norm())
-            ti.atomic_max(self.stats[2], P[i].f.norm())
-            ti.atomic_min(self.stats[3], P[i].h)
-            ti.atomic_max(self.stats[4], self.mu(i) / P[i].rho)
+        S = ti.static(self.stats)
+        for k in ti.static(range(5)):
+            S[k][None] = 0.0
+        S[3][None] = 1e30
+        for i in range(self.state.n_active[None]):  # 0-d targets: thread-local reductions
+            ti.atomic_max(S[0][None], P[i].u.norm())
+            ti.atomic_max(S[1][None], P[i].a.norm())
+            ti.atomic_max(S[2][None], P[i].f.norm())
+            ti.atomic_min(S[3][None], P[i].h)
+            ti.atomic_max(S[4][None], self.mu(i) / P[i].rho)
 
     def step_stats(self) -> dict[str, float]:
         self._reduce_stats()
-        s = self.stats.to_numpy()
-        return dict(u_max=float(s[0]), a_max=float(s[1]), f_max=float(s[2]), h_min=float(s[3]),
-                    nu_max=float(s[4]))
+        s = [float(f[None]) for f in self.stats]
+        return dict(u_max=s[0], a_max=s[1], f_max=s[2], h_min=s[3], nu_max=s[4])
 
     @ti.kernel
     def _reduce_totals(self):
@@ -372,18 +377,16 @@ class Solver:
     def outer_step(self, Dt_max: float) -> dict[str, float]:
         """Advance by one outer step of at most ``Dt_max``; return its timing facts."""
         self.grid.rebuild()
-        if self.reinit:
-            self.density_reinit()
+        self.density_reinit(self.reinit)
         self.update_outer_forces()
         stats = self.step_stats()
         Dt, dt, lim = self.time_steps(stats)
         Dt = min(Dt, Dt_max)
         n = max(1, math.ceil(Dt / dt - 1e-9))
         dt = Dt / n
-        for _ in range(n):
-            self.acoustic_step(dt)
-        if self.shift_c > 0:
-            self.position_shift(self.shift_c)
+        for k in range(n):
+            # 4. the position shift rides on the last acoustic step's density-rate pass
+            self.acoustic_step(dt, self.shift_c if k == n - 1 else 0.0)
         outer_keys = ("speed", "force", "viscous", "capillary")
         binding_outer = min((k for k in lim if k in outer_keys), key=lambda k: lim[k])
         binding_ac = min((k for k in lim if k not in outer_keys), key=lambda k: lim[k])

@@ -40,6 +40,7 @@ def particle_type():
         dist=real,  # signed distance to the interface, positive in the liquid [D]
         aux=real,  # scratch scalar for two-pass updates
         phase=ti.i32,  # LIQUID or GAS
+        near=ti.i32,  # 1: another phase within the normal/curvature support (interface)
         tag=ti.i32,  # drop of origin: 1 or 2 for liquid, 0 for gas
         pid=ti.i32,  # unique particle id (stable through sorting)
         label=ti.i32,  # liquid fragment label (analysis)

@@ -68,3 +68,15 @@ def test_cli_bad_input_one_line_status_2(args, needle, tmp_path):
 def test_cli_presets_lists_names():
     p = _cli("presets")
     assert p.returncode == 0 and "stretching" in p.stdout and "Fig. 11" in p.stdout
+
+
+def test_cli_run_smoke(tmp_path):
+    out = tmp_path / "run"
+    p = _cli("--preset", "stretching", "--max-steps", "3", "--quiet", "--resolution", "10",
+             "--out", str(out), "--threads", "2")
+    assert p.returncode == 0, p.stderr
+    import json
+
+    s = json.loads((out / "summary.json").read_text())
+    assert s["outer_steps"] == 3 and s["particles"] > 0
+    assert json.loads((out / "config.json").read_text())["we"] == 53.0

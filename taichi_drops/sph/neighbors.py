@@ -23,6 +23,7 @@ def min_image(d, box):
     return d - box * ti.round(d / box)
 
 
+
 @ti.data_oriented
 class CellGrid:
     """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths up to ``h_max``."""
@@ -98,8 +99,8 @@ class CellGrid:
 
     @ti.func
     def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
-        """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j) (scale * h_max must
-        not exceed the grid's ``h_max``)."""
+        """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
+        compile-time constant (the scan then covers ceil(2 scale) cells each way)."""
         K = ti.static(int(math.ceil(2.0 * scale - 1e-9)))
         ti.static_assert(2 * K + 1 <= self.nx and 2 * K + 1 <= self.ny)
         P = ti.static(self.state.P)

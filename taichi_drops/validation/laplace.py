@@ -20,7 +20,7 @@ R = 0.5
 
 
 def measure(sigma: float, resolution: int, t_end: float = 6.0, t_avg: float = 2.0,
-            sample: float = 0.1, **overrides) -> dict[str, float]:
+            sample: float = 0.02, **overrides) -> dict[str, float]:
     cfg = config.make(case="drop", we=1.0 / sigma, re=overrides.pop("re", 1000.0),
                       box=overrides.pop("box", (3.0, 3.0)), resolution=resolution,
                       t_end=t_end, **overrides)

@@ -1,0 +1,53 @@
+"""Physics validation at sizes CI can afford (the full sizes run from `taichi-drops validate`).
+
+Every tolerance is the issue's: the tests fail if the physics drifts.
+"""
+
+import math
+
+import pytest
+
+from taichi_drops.validation import collision, laplace, oscillation, translation
+
+
+@pytest.mark.slow
+def test_laplace_pressure_jump_and_spurious_currents():
+    # static water drop R = 0.5 in air (ratio 1.2/998), sigma = 0.1, 20 per diameter
+    m = laplace.measure(sigma=0.1, resolution=20, t_end=4.0, t_avg=2.0)
+    rel = m["dp"] / (0.1 / 0.5) - 1.0
+    assert abs(rel) < 0.10, m
+    assert m["u_max"] < 0.1, m
+
+
+@pytest.mark.slow
+def test_mode2_period_and_sigma0_control():
+    res = oscillation.run(sigma=0.1, resolution=20, periods=1.6, control=True)
+    period = res[0]
+    assert period.passed, (period.measured, period.expected, period.extra)
+    assert abs(period.rel_error) < 0.05
+    control = res[-1]
+    assert "control" in control.quantity and control.passed, control.note
+
+
+def test_oscillation_fit_recovers_a_known_signal():
+    import numpy as np
+
+    t = np.linspace(0, 10, 501)
+    a = 0.05 * np.exp(-0.2 * t) * np.sin(2 * math.pi * t / 2.5)
+    period, beta, n = oscillation.fit(t, a)
+    assert abs(period - 2.5) < 0.01 and abs(beta - 0.2) < 0.02 and n >= 6
+
+
+@pytest.mark.slow
+def test_translating_drop_keeps_its_area():
+    (r,) = translation.run(resolution=20, t_end=5.0)
+    assert r.passed, (r.measured, r.extra)
+
+
+@pytest.mark.slow
+def test_collision_short_stable_conservative():
+    sim, history, error = collision.simulate(resolution=20, t_end=2.0, box=(5.0, 3.0))
+    assert not error and sim.t == pytest.approx(2.0)
+    assert history[-1]["debris_fraction"] < 0.01, history
+    for r in collision.conservation_results(sim):
+        assert r.passed, (r.quantity, r.measured, r.tolerance)
