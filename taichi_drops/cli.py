@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+
 from .config import ConfigError
 
 COMMANDS = ("run", "validate", "bench", "presets")

@@ -72,8 +72,13 @@ def _advance_with_progress(sim, t_end: float, max_steps: int | None, quiet: bool
     if quiet:
         sim.advance(t_end, max_steps=max_steps)
         return
-    from rich.progress import (BarColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f}"), BarColumn(),
             TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),

@@ -67,6 +67,9 @@ class Config:
                           choices=("riemann", "monaghan", "none"))
     density: str = _f("reinit", "density: re-initialised by kernel sum every outer step "
                       "(volume weighted) or continuity only", choices=("reinit", "continuity"))
+    density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
+                                 "equation: all pairs (SPHinXsys), same-phase pairs, or none",
+                                 choices=("all", "same-phase", "none"))
     viscosity: str = _f("morris", "physical viscosity", choices=("morris", "none"))
     surface_tension: str = _f("csf", "surface tension: CSF (paper eq. 11/16)",
                               choices=("csf", "none"))
@@ -159,7 +162,7 @@ def _coerce(name: str, value: Any, default: Any) -> Any:
                 raise ValueError
             return out
         if isinstance(default, int):
-            if isinstance(value, float) and value != int(value) or isinstance(value, bool):
+            if (isinstance(value, float) and value != int(value)) or isinstance(value, bool):
                 raise ValueError
             return int(value)
         if isinstance(default, float):

@@ -37,7 +37,8 @@ def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime
     want = Runtime(arch, fp, threads)
     if _current is not None:
         if (_current.fp, _current.threads) != (fp, threads) or arch not in (_current.arch, "auto"):
-            raise RuntimeError(f"Taichi already initialised as {_current}; cannot re-init as {want}")
+            raise RuntimeError(f"Taichi already initialised as {_current}; cannot re-init "
+                               f"as {want}")
         return _current
     if arch == "auto":
         # ti.gpu probes every GPU backend and can crash where none is installed; CUDA is the

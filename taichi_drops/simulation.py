@@ -40,7 +40,7 @@ class Simulation:
         self.cfg = cfg
         arrays = initial.particles(cfg)
         n = len(arrays["x"])
-        self.state = ParticleState(max(n + 16, int(math.ceil(n * capacity_factor))))
+        self.state = ParticleState(max(n + 16, math.ceil(n * capacity_factor)))
         self.state.load(arrays)
         self.solver = Solver(cfg, self.state)
         self.t = 0.0

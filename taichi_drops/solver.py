@@ -22,7 +22,6 @@ from .sph.neighbors import CellGrid
 from .state import LIQUID, ParticleState
 
 
-
 @ti.data_oriented
 class Solver:
     """Owns the kernels for one particle pool; build a new one after the pool is re-allocated."""
@@ -40,6 +39,7 @@ class Solver:
         self.riemann_p = cfg.pressure == "riemann"
         self.diss = {"riemann": 1, "monaghan": 2, "none": 0}[cfg.dissipation]
         self.reinit = cfg.density == "reinit"
+        self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"
         self.smooth = bool(cfg.curvature_smoothing)
@@ -112,6 +112,7 @@ class Solver:
             acc = ti.Vector([0.0, 0.0, 0.0, 1.0])  # G_x, G_y, sum V c W, sum V W
             acc[2] = ti.cast(P[i].phase, float)  # far from the interface: c = own colour
             if P[i].near:
+                acc[2] = 0.0
                 acc[3] = 0.0
                 self.grid.for_each_within(i, self.hs, self._t_colour, acc)
             g = ti.Vector([acc[0], acc[1]])
@@ -269,7 +270,7 @@ class Solver:
             Vj = self.vol(j)
             ret[0] += continuity.rate_pair(P[i].rho, Vj, P[i].u, P[j].u, P[i].p, P[j].p,
                                            P[i].rho0 * self.c, P[j].rho0 * self.c,
-                                           P[i].phase == P[j].phase, grad, dwr)
+                                           P[i].phase == P[j].phase, grad, dwr, self.relax)
             sh = shift.shift_pair(Vj, grad)
             ret[1] += sh[0]
             ret[2] += sh[1]
@@ -337,7 +338,7 @@ class Solver:
             self.totals[7] += P[i].gmag * P[i].m / P[i].rho
 
     def totals_dict(self) -> dict[str, float]:
-        """Momentum, kinetic energy (all / liquid), mass per phase, liquid area, interface length."""
+        """Momentum, kinetic energy (all, liquid), mass per phase, liquid area, interface len.."""
         self._reduce_totals()
         t = self.totals.to_numpy()
         return dict(px=float(t[0]), py=float(t[1]), ke=float(t[2]), ke_liquid=float(t[6]),

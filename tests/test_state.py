@@ -28,7 +28,7 @@ def test_sort_moves_whole_records():
 
 
 def test_grow_keeps_every_particle():
-    cfg, arr, st = _pool()
+    _cfg, _arr, st = _pool()
     big = st.grown(st.capacity * 2)
     assert big.capacity == st.capacity * 2 and big.n == st.n
     a, b = st.snapshot(), big.snapshot()
@@ -37,7 +37,7 @@ def test_grow_keeps_every_particle():
 
 
 def test_capacity_is_enforced():
-    cfg, arr, st = _pool(extra=0)
+    _cfg, arr, st = _pool(extra=0)
     with pytest.raises(ValueError, match="capacity"):
         ParticleState(len(arr["x"]) - 1).load(arr)
     with pytest.raises(ValueError, match="shrink"):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import taichi as ti
 
-from ..sph.neighbors import CellGrid, min_image
+from ..sph.neighbors import CellGrid
 from ..state import LIQUID, ParticleState
 
 

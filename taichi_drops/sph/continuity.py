@@ -19,12 +19,15 @@ def reinit_weight(mj, rho0j, wij):
 
 
 @ti.func
-def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, grad, dwr):
+def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, grad, dwr, relax_mode: ti.template()):
     """One neighbour's contribution to d rho_i/dt (eq. 15 within a phase; Riemann across).
 
     same phase:  rho_i V_j u_ij . grad W_ij
     cross phase: rho_i 2 V_j (u_i - u*) . grad W_ij, u* = (Z_i u_i + Z_j u_j)/(Z_i + Z_j)
-    both: a pressure-relaxation term rho_i V_j (p_i - p_j)(Z_i + Z_j)/(Z_i^2 + Z_j^2) dW/dr.
+    pressure relaxation rho_i V_j (p_i - p_j)(Z_i + Z_j)/(Z_i^2 + Z_j^2) dW/dr for
+    relax_mode 2 (all pairs) or 1 (same-phase pairs only; 0: none). Across the interface the
+    pressure jump is the Laplace jump that surface tension holds, so relaxing it there works
+    against the capillary force (measured: see the issue note).
     """
     div = 0.0
     if same:
@@ -32,5 +35,7 @@ def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, grad, dwr):
     else:
         ustar = (Zi * ui + Zj * uj) / (Zi + Zj)
         div = 2.0 * (ui - ustar).dot(grad)
-    relax = (pi - pj) * (Zi + Zj) / (Zi * Zi + Zj * Zj) * dwr
+    relax = 0.0
+    if ti.static(relax_mode == 2) or (ti.static(relax_mode == 1) and same):
+        relax = (pi - pj) * (Zi + Zj) / (Zi * Zi + Zj * Zj) * dwr
     return rho_i * Vj * (div + relax)

@@ -71,7 +71,7 @@ def lattice_sum(h_factor: float) -> float:
 
     The reference value sigma_0 of the density re-initialisation; scale free (independent of dx).
     """
-    n = int(math.ceil(SUPPORT * h_factor)) + 1
+    n = math.ceil(SUPPORT * h_factor) + 1
     ij = np.arange(-n, n + 1, dtype=float)
     xx, yy = np.meshgrid(ij, ij)
     return float(w_np(np.hypot(xx, yy), h_factor).sum())

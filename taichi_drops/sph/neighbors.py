@@ -26,7 +26,7 @@ def min_image(d, box):
 
 @ti.data_oriented
 class CellGrid:
-    """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths up to ``h_max``."""
+    """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths <= ``h_max``."""
 
     def __init__(self, state: ParticleState, box: tuple[float, float], h_max: float,
                  skin: float = 0.2):
@@ -35,8 +35,8 @@ class CellGrid:
         self.h_max = float(h_max)
         self.skin = float(skin)
         size = 0.5 * SUPPORT * h_max * (1.0 + skin)
-        self.nx = int(math.floor(box[0] / size))
-        self.ny = int(math.floor(box[1] / size))
+        self.nx = math.floor(box[0] / size)
+        self.ny = math.floor(box[1] / size)
         if self.nx < 5 or self.ny < 5:
             raise ValueError(f"box {box} holds fewer than 5 x 5 cells of size {size:.3g}")
         self.cell_size = ti.Vector([box[0] / self.nx, box[1] / self.ny])
@@ -101,7 +101,7 @@ class CellGrid:
     def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
         """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
         compile-time constant (the scan then covers ceil(2 scale) cells each way)."""
-        K = ti.static(int(math.ceil(2.0 * scale - 1e-9)))
+        K = ti.static(math.ceil(2.0 * scale - 1e-9))
         ti.static_assert(2 * K + 1 <= self.nx and 2 * K + 1 <= self.ny)
         P = ti.static(self.state.P)
         xi = P[i].x

@@ -11,8 +11,8 @@ import taichi as ti
 def pair_pressure(pi, pj, rhoi, rhoj, Zi, Zj, same, riemann: ti.template()):
     """P_ij of the pressure force.
 
-    riemann (SPHinXsys): p_i + p_j within a phase, 2 p* across, p* = (Z_j p_i + Z_i p_j)/(Z_i + Z_j),
-    so each phase sees the interface pressure of an acoustic Riemann problem.
+    riemann (SPHinXsys): p_i + p_j within a phase, 2 p* across,
+    p* = (Z_j p_i + Z_i p_j)/(Z_i + Z_j): each phase sees an acoustic Riemann interface pressure.
     hu-adams: 2 (rho_j p_i + rho_i p_j)/(rho_i + rho_j) (inter-particle-averaged pressure).
     """
     out = 0.0

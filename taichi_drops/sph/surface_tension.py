@@ -28,13 +28,13 @@ def colour_gradient_pair(Vi, Vj, ci, cj, grad):
 
 @ti.func
 def curvature_terms(ni, nj, d, grad, Vj):
-    """Pass 2 numerator and denominator terms of kappa_i = -2 sum (n_i - n_j).gradW V_j / sum (r_ij.gradW) V_j."""
+    """Pass 2 terms of kappa_i = -2 sum (n_i - n_j).gradW V_j / sum (r_ij.gradW) V_j."""
     return (ni - nj).dot(grad) * Vj, d.dot(grad) * Vj
 
 
 @ti.func
 def force_pair(Vi, Vj, ci, cj, rhoi, rhoj, grad):
-    """Pass 3 term (to be multiplied by sigma kappa_i / V_i): (V_i^2 + V_j^2)(c_j - c_i)/(rho_i + rho_j) grad W_ij."""
+    """Pass 3 term, times sigma kappa_i / V_i: (V_i^2 + V_j^2)(c_j - c_i)/(rho_i + rho_j) grad W."""
     return (Vi * Vi + Vj * Vj) * (cj - ci) / (rhoi + rhoj) * grad
 
 

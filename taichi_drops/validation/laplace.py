@@ -54,5 +54,5 @@ def run(sigma: float | None = None, resolution: int | None = None, t_end: float 
             out.append(Result("laplace", f"pressure jump {tag}", m["dp"], s / R, tol, goal=0.02,
                               extra=m))
             out.append(Result("laplace", f"spurious max|u|/sqrt(sigma/rho R) {tag}", m["u_max"],
-                              0.0, 0.1 if res < 40 else 0.1, goal=0.01, extra=m))
+                              0.0, 0.1, goal=0.01, extra=m))
     return out

@@ -7,6 +7,7 @@ restoring force: the anisotropy keeps its sign.
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -49,7 +50,7 @@ def fit(ts: np.ndarray, a: np.ndarray) -> tuple[float, float, int]:
     # peaks of |a| between crossings
     bounds = np.concatenate([[0], idx, [len(a) - 1]])
     pk_t, pk_a = [], []
-    for lo, hi in zip(bounds[:-1], bounds[1:]):
+    for lo, hi in itertools.pairwise(bounds):
         if hi - lo > 2:
             k = lo + int(np.argmax(np.abs(a[lo:hi])))
             if lo < k < hi - 1:
@@ -76,12 +77,13 @@ def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
         out.append(Result("oscillation", "decay rate / (4 nu/R^2) (reported; goal within 2x)",
                           beta / beta_visc, 1.0, math.inf, goal=1.0, extra=extra))
     if control:
-        ts0, a0, sim0 = series(0.0, resolution, min(periods, 1.6) * T, **overrides)
+        ts0, a0, _sim0 = series(0.0, resolution, min(periods, 1.6) * T, **overrides)
         later = ts0 > 0.1 * T
         no_cross = bool(np.all(a0[later] > 0))
         grows = bool(a0[-1] >= 0.8 * a0.max())
         out.append(check("oscillation", "sigma=0 control: no restoring force "
                          "(anisotropy keeps its sign and does not fall back)",
                          no_cross and grows, float(a0[-1] / a0.max()),
-                         note=f"a(end)/a(max) = {a0[-1] / a0.max():.3f}; min a = {a0[later].min():.3g}"))
+                         note=f"a(end)/a(max) = {a0[-1] / a0.max():.3f}; "
+                              f"min a = {a0[later].min():.3g}"))
     return out

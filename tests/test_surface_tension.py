@@ -1,0 +1,51 @@
+"""CSF building blocks on a frozen lattice drop (R = 0.5, water/air): curvature and force."""
+
+import numpy as np
+import pytest
+
+from taichi_drops import config, initial
+from taichi_drops.sph.surface_tension import colour_to_distance_table
+from taichi_drops.solver import Solver
+from taichi_drops.state import LIQUID, ParticleState
+
+
+def _frozen(resolution=20, **over):
+    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution, **over)
+    st = ParticleState(len(initial.particles(cfg)["x"]))
+    st.load(initial.particles(cfg))
+    sol = Solver(cfg, st)
+    sol.grid.rebuild()
+    sol.density_reinit(True)
+    sol.update_outer_forces()
+    s = st.snapshot()
+    c = np.array(initial.lattice_box(cfg)) / 2
+    return cfg, s, s["x"] - c
+
+
+@pytest.mark.parametrize("resolution", [20, 40])
+def test_interface_curvature_and_total_force(resolution):
+    cfg, s, d = _frozen(resolution)
+    r = np.linalg.norm(d, axis=1)
+    valid = np.linalg.norm(s["n"], axis=1) > 0
+    liq = valid & (s["phase"] == LIQUID)
+    # curvature mapped to the interface: 1/R = 2 on the liquid side, where the force acts
+    assert s["kappa"][liq].mean() == pytest.approx(2.0, rel=0.10)
+    # normals point into the liquid
+    assert np.mean(np.sum(s["n"][valid] * d[valid], axis=1) < 0) > 0.95
+    # total inward CSF force equals the circumference times sigma/R: 2 pi sigma
+    fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
+    assert fr.sum() / (2 * np.pi * cfg.sigma) == pytest.approx(1.0, rel=0.10)
+    # the density weighting gives the liquid almost all of it
+    assert fr[s["phase"] == LIQUID].sum() / fr.sum() > 0.99
+
+
+def test_interface_distance_sign_and_range():
+    cfg, s, d = _frozen(20)
+    r = np.linalg.norm(d, axis=1)
+    near = s["near"] == 1
+    # signed distance positive inside the liquid, roughly R - r within a particle spacing
+    err = s["dist"][near] - (0.5 - r[near])
+    assert np.median(np.abs(err)) < cfg.dx
+    t = colour_to_distance_table()
+    assert t[0] == pytest.approx(-2.0) and t[-1] == pytest.approx(2.0)
+    assert np.all(np.diff(t) > 0)
