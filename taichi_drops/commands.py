@@ -111,7 +111,8 @@ def validate(args: argparse.Namespace) -> int:
     from .validation import registry, save_json
 
     reg = registry()
-    cases = list(reg) if args.case == "all" else [args.case]
+    # "collision" reports the conservation rows of its own run, so "all" skips "conservation"
+    cases = [c for c in reg if c != "conservation"] if args.case == "all" else [args.case]
     for c in cases:
         if c not in reg:
             raise ConfigError(f"case: unknown validation case {c!r}; choose one of "

@@ -2,7 +2,7 @@
 
 ``collision``: runs to t = 6 without blow-up with under 1 % of the liquid shed as debris
 (fragments of fewer than 5 particles), and reports the fragment history.
-``conservation``: liquid and gas mass exact; total momentum drift below 3e-2 of one drop's
+``conservation`` (also reported by ``collision``, from the same run): liquid and gas mass exact; total momentum drift below 3e-2 of one drop's
 momentum m_d U/2 (goal 1e-3; CSF is not pairwise antisymmetric).
 """
 
@@ -57,6 +57,7 @@ def run(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), **overrides) -
               reached, sim.t, note=error, **extra),
         Result("collision", "debris fraction (fragments < 5 particles) of the liquid mass",
                last["debris_fraction"], 0.0, 0.01, extra=dict(history=history)),
+        *conservation_results(sim),
     ]
 
 
