@@ -152,7 +152,7 @@ def _print_table(results) -> None:
         fmt = lambda v: "" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.4g}"  # noqa: E731
         t.add_row(r.case, r.quantity, fmt(r.measured), fmt(r.expected), fmt(r.rel_error),
                   fmt(r.tolerance), "yes" if r.passed else "NO")
-    Console().print(t)
+    Console(width=max(Console().width, 150)).print(t)
 
 
 # ---------------------------------------------------------------------------------------------

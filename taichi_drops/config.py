@@ -78,7 +78,7 @@ class Config:
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
-    shift: float = _f(0.05, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
+    shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)
     alpha_liquid: float = _f(0.01, "Monaghan alpha, liquid pairs (paper)", 0.0, 10.0)
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
