@@ -26,7 +26,7 @@ args = ap.parse_args()
 
 import pysph.examples.surface_tension.square_droplet as ex  # noqa: E402
 
-side = int(round(math.sqrt(args.n)))
+side = round(math.sqrt(args.n))
 ex.dx = ex.dy = 1.0 / side
 ex.dxb2 = ex.dyb2 = 0.5 * ex.dx
 ex.volume = ex.dx * ex.dx

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from taichi_drops import config, initial
-from taichi_drops.sph.surface_tension import colour_to_distance_table
 from taichi_drops.solver import Solver
+from taichi_drops.sph.surface_tension import colour_to_distance_table
 from taichi_drops.state import LIQUID, ParticleState
 
 

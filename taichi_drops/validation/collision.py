@@ -2,7 +2,8 @@
 
 ``collision``: runs to t = 6 without blow-up with under 1 % of the liquid shed as debris
 (fragments of fewer than 5 particles), and reports the fragment history.
-``conservation`` (also reported by ``collision``, from the same run): liquid and gas mass exact; total momentum drift below 3e-2 of one drop's
+``conservation`` (also reported by ``collision``, from the same run): liquid and gas mass
+exact; total momentum drift below 3e-2 of one drop's
 momentum m_d U/2 (goal 1e-3; CSF is not pairwise antisymmetric).
 """
 
