@@ -48,6 +48,7 @@ class Solver:
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table)
         self.shift_c = cfg.shift
+        self.shift_tangential = cfg.shift_interface == "tangential"
         self.stats = [ti.field(float, ()) for _ in range(5)]
         self.totals = ti.field(float, 8)
 
@@ -287,7 +288,11 @@ class Solver:
             s = ti.Vector([0.0, 0.0, 0.0])
             self.grid.for_each(i, self._t_drho, s)
             P[i].drho = s[0]
-            P[i].dr = -shift_coeff * P[i].h * P[i].h * ti.Vector([s[1], s[2]])
+            dr = -shift_coeff * P[i].h * P[i].h * ti.Vector([s[1], s[2]])
+            if ti.static(self.shift_tangential):
+                n = P[i].n  # zero away from the interface
+                dr -= dr.dot(n) * n  # interface particles slide along it, never across
+            P[i].dr = dr
         for i in range(self.state.n_active[None]):
             P[i].rho += 0.5 * dt * P[i].drho
             P[i].x += P[i].dr

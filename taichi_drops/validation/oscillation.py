@@ -46,7 +46,14 @@ def fit(ts: np.ndarray, a: np.ndarray) -> tuple[float, float, int]:
     s = np.sign(a[1:])
     idx = np.nonzero(s[1:] * s[:-1] < 0)[0] + 1  # crossing between samples idx and idx+1
     tc = ts[idx] - a[idx] * (ts[idx + 1] - ts[idx]) / (a[idx + 1] - a[idx])
-    period = 2.0 * float(np.mean(np.diff(tc))) if len(tc) >= 2 else float("nan")
+    # full periods between crossings of the same direction: insensitive to a constant offset
+    # of the anisotropy (the lattice relaxes a little), which biases half periods
+    if len(tc) >= 3:
+        period = float(np.mean(tc[2:] - tc[:-2]))
+    elif len(tc) == 2:
+        period = 2.0 * float(tc[1] - tc[0])
+    else:
+        period = float("nan")
     # peaks of |a| between crossings
     bounds = np.concatenate([[0], idx, [len(a) - 1]])
     pk_t, pk_a = [], []
