@@ -46,7 +46,7 @@ class Solver:
         self.mapping = bool(cfg.curvature_mapping)
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
-        self.c2d.from_numpy(table)
+        self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
         self.shift_c = cfg.shift
         self.shift_tangential = cfg.shift_interface == "tangential"
         self.stats = [ti.field(float, ()) for _ in range(5)]

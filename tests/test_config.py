@@ -80,3 +80,14 @@ def test_cli_run_smoke(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["outer_steps"] == 3 and s["particles"] > 0
     assert json.loads((out / "config.json").read_text())["we"] == 53.0
+
+
+def test_cli_validate_kernel_writes_json(tmp_path):
+    import json
+
+    out = tmp_path / "k.json"
+    p = _cli("validate", "kernel", "--json", str(out), "--threads", "2")
+    assert p.returncode == 0, p.stderr
+    rows = json.loads(out.read_text())
+    assert rows and all({"measured", "expected", "rel_error", "passed"} <= set(r) for r in rows)
+    assert all(r["passed"] for r in rows)
