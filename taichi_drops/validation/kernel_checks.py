@@ -5,13 +5,11 @@
 - the cell search finds exactly the brute-force pairs r < 2 max(h_i, h_j) in a periodic box.
 """
 
-import math
-
 import numpy as np
 import taichi as ti
 
-from ..sph.kernel import dw_bar, w, w_np
-from ..sph.neighbors import CellGrid, min_image
+from ..sph.kernel import dw_bar, lattice_sum, w, w_np
+from ..sph.neighbors import CellGrid
 from ..state import ParticleState
 from . import Result
 
@@ -95,7 +93,6 @@ def run(**_) -> list[Result]:
     rng = np.random.default_rng(0)
     xs = rng.random((2000, 2)) * 0.1
     hs = 0.03 + 0.03 * rng.random(2000)
-    _ = min_image  # the cell search below uses it through CellGrid
     mism = neighbour_mismatch()
     return [
         Result("kernel", "integral of W (numpy quadrature)", integral_numpy(), 1.0, 1e-4),
@@ -106,11 +103,5 @@ def run(**_) -> list[Result]:
         Result("kernel", "particles whose cell-search neighbours differ from brute force",
                float(mism), 0.0, 0.0, extra=dict(n=3000)),
         Result("kernel", "lattice kernel sum (h = 1.3 dx) vs continuous 1",
-               float(_lattice(1.3)), 1.0, 0.1, note="reference sigma_0 of the density re-init"),
+               lattice_sum(1.3), 1.0, 0.1, note="reference sigma_0 of the density re-init"),
     ]
-
-
-def _lattice(hf: float) -> float:
-    from ..sph.kernel import lattice_sum
-
-    return lattice_sum(hf) if math.isfinite(hf) else math.nan
