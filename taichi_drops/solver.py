@@ -14,6 +14,7 @@ import math
 
 import taichi as ti
 
+from . import timestep
 from .config import Config
 from .initial import lattice_box
 from .sph import continuity, eos, pressure, shift, surface_tension, viscosity
@@ -351,53 +352,20 @@ class Solver:
                     interface_length=float(t[7]))
 
     # ------------------------------------------------------------------------------------
-    def time_steps(self, stats: dict[str, float]) -> tuple[float, float, dict[str, float]]:
-        """Outer Dt and acoustic dt, with every limit (METHOD §0.2 and §1.9).
-
-        outer:    Dt = cfl_outer h / max(1, |u|max, sqrt(4 h |a|max), nu_max/h)
-                  and Dt <= 0.125 h^2/nu_max (viscous) and 0.25 sqrt(rho_bar h^3 / (2 pi sigma));
-        acoustic: dt = cfl_acoustic h / max(c + |u|max, sqrt(2 pi sigma / (rho0_k h))) for both
-                  phases (the gas capillary speed usually binds).
-        """
-        cfg = self.cfg
-        h = stats["h_min"]
-        big = math.inf
-        a_max = stats["a_max"] + stats["f_max"]
-        lim = {
-            "speed": cfg.cfl_outer * h / max(1.0, stats["u_max"]),
-            "force": cfg.cfl_outer * h / math.sqrt(4.0 * h * a_max) if a_max > 0 else big,
-            "viscous": 0.125 * h * h / stats["nu_max"] if stats["nu_max"] > 0 else big,
-        }
-        if self.sigma > 0:
-            rho_bar = 0.5 * (1.0 + cfg.rho_gas)
-            lim["capillary"] = 0.25 * math.sqrt(rho_bar * h**3 / (2 * math.pi * self.sigma))
-        ac = {"acoustic": cfg.cfl_acoustic * h / (self.c + stats["u_max"])}
-        if self.sigma > 0:
-            for name, rho0 in (("capillary-liquid", 1.0), ("capillary-gas", cfg.rho_gas)):
-                ac[name] = cfg.cfl_acoustic * h / math.sqrt(2 * math.pi * self.sigma / (rho0 * h))
-        lim.update(ac)
-        Dt = min(v for k, v in lim.items() if k not in ac)
-        dt = min(ac.values())
-        return Dt, min(dt, Dt), lim
-
     def outer_step(self, Dt_max: float) -> dict[str, float]:
         """Advance by one outer step of at most ``Dt_max``; return its timing facts."""
         self.grid.rebuild()
         self.density_reinit(self.reinit)
         self.update_outer_forces()
         stats = self.step_stats()
-        Dt, dt, lim = self.time_steps(stats)
+        Dt, dt, lim = timestep.limits(self.cfg, self.sigma, self.c, stats)
         Dt = min(Dt, Dt_max)
         n = max(1, math.ceil(Dt / dt - 1e-9))
         dt = Dt / n
         for k in range(n):
             # 4. the position shift rides on the last acoustic step's density-rate pass
             self.acoustic_step(dt, self.shift_c if k == n - 1 else 0.0)
-        outer_keys = ("speed", "force", "viscous", "capillary")
-        binding_outer = min((k for k in lim if k in outer_keys), key=lambda k: lim[k])
-        binding_ac = min((k for k in lim if k not in outer_keys), key=lambda k: lim[k])
-        return dict(Dt=Dt, dt=dt, n_acoustic=n, binding_outer=binding_outer,
-                    binding_acoustic=binding_ac, **stats)
+        return dict(Dt=Dt, dt=dt, n_acoustic=n, **timestep.binding(lim), **stats)
 
 
 SUPPORT_RADIUS = SUPPORT  # re-exported for callers that size boxes
