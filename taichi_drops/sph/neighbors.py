@@ -120,6 +120,7 @@ class CellGrid:
                     lo, hi_ = self.start[c], self.start[c + 1]
                 for j in range(lo, hi_):
                     d = min_image(xi - P[j].x, self.box)
-                    r = d.norm()
-                    if r < SUPPORT * scale * ti.max(hi, P[j].h):
-                        task(i, j, d, r, ret)
+                    r2 = d.dot(d)
+                    reach = SUPPORT * scale * ti.max(hi, P[j].h)
+                    if r2 < reach * reach:  # the square root only for partners
+                        task(i, j, d, ti.sqrt(r2), ret)
