@@ -77,6 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--steps", type=int, default=200, help="timed acoustic steps per size")
     b.add_argument("--reference", default=None,
                    help="path of the reference probe script (../shared/bench/ti_probe.py)")
+    b.add_argument("--pysph", default=None, metavar="PYTHON",
+                   help="also run PySPH's square_droplet example (OpenMP) with this Python "
+                   "interpreter, at the same sizes, and print the speed ratio")
     b.add_argument("--json", default=None, help="write the figures to this file")
     _config_args(b)
     _runtime_args(b)

@@ -169,6 +169,8 @@ def bench(args: argparse.Namespace) -> int:
         raise ConfigError(f"steps: must be >= 10, got {args.steps}")
     if args.reference and not Path(args.reference).is_file():
         raise ConfigError(f"reference: no such file {args.reference!r}")
+    if args.pysph and not Path(args.pysph).is_file():
+        raise ConfigError(f"pysph: no such interpreter {args.pysph!r}")
     over = config_mod.parse_set(args.set)
     rt = _init(args)
     rows = [square_droplet(n, args.steps, **over) for n in sizes]
@@ -178,17 +180,39 @@ def bench(args: argparse.Namespace) -> int:
                "--threads", str(rt.threads), "--fp", str(rt.fp), "--arch", rt.arch]
         done = subprocess.run(cmd, capture_output=True, text=True, check=True)
         ref = json.loads(done.stdout.strip().splitlines()[-1])
+    peer = [_pysph(args.pysph, n, rt.threads) for n in sizes] if args.pysph else None
     print(f"{'particles':>10} {'acoustic steps':>15} {'wall s':>8} {'particle-steps/s':>17}"
-          + ("  ratio to probe" if ref else ""))
-    for row in rows:
+          + ("  ratio to probe" if ref else "") + ("  PySPH p-steps/s (N)  ratio" if peer else ""))
+    for k, row in enumerate(rows):
+        line = (f"{row['n']:>10} {row['steps']:>15} {row['wall_s']:>8.2f} "
+                f"{row['particle_steps_per_s']:>17.4g}")
         if ref:
             row["ratio_to_probe"] = row["particle_steps_per_s"] / ref["particle_steps_per_s"]
-        print(f"{row['n']:>10} {row['steps']:>15} {row['wall_s']:>8.2f} "
-              f"{row['particle_steps_per_s']:>17.4g}"
-              + (f"  {row['ratio_to_probe']:.3f}" if ref else ""))
+            line += f"  {row['ratio_to_probe']:15.3f}"
+        if peer:
+            row["pysph"] = peer[k]
+            row["ratio_to_pysph"] = row["particle_steps_per_s"] / peer[k]["particle_steps_per_s"]
+            line += (f"  {peer[k]['particle_steps_per_s']:.4g} ({peer[k]['n']})"
+                     f"  {row['ratio_to_pysph']:.2f}")
+        print(line)
     if ref:
         print(f"probe ({ref['N']} particles): {ref['particle_steps_per_s']:.4g} particle-steps/s")
     res = dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, rows=rows, probe=ref)
     if args.json:
         _write_json(Path(args.json), res)
     return 0
+
+
+def _pysph(python: str, n: int, threads: int) -> dict:
+    """PySPH's square droplet at about n particles, OpenMP on ``threads`` threads."""
+    import os
+    import tempfile
+
+    script = Path(__file__).with_name("bench_pysph.py")
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+    done = subprocess.run([python, str(script), "--n", str(n), "--steps", "100", "--openmp"],
+                          capture_output=True, text=True, env=env, cwd=tempfile.gettempdir())
+    if done.returncode != 0:
+        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise ConfigError(f"pysph: the PySPH run failed ({tail})")
+    return json.loads(done.stdout.strip().splitlines()[-1])

@@ -2,9 +2,12 @@
 
 The peer benchmark for `taichi-drops bench` (same case: periodic unit box, square of side 0.3,
 sigma = 1, equal densities). PySPH is not a dependency: install it separately (it builds from
-source) and run this with PySPH's interpreter, e.g.
+source). `taichi-drops bench --pysph PYTHON` runs this file with PySPH's interpreter in the same
+invocation; by hand:
 
-    OMP_NUM_THREADS=2 python benchmarks/pysph_square_droplet.py --n 20000 --steps 200 --openmp
+    OMP_NUM_THREADS=2 PYTHON taichi_drops/bench_pysph.py --n 20000 --steps 200 --openmp
+
+This file is a standalone script: the package never imports it.
 
 Only the module-level resolution constants of the example are changed (dx and what derives
 from it); the scheme, equations and time step rule are PySPH's.
