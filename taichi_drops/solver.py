@@ -71,20 +71,19 @@ class Solver:
     @ti.func
     def _t_reinit(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
-        ret[0] += continuity.reinit_weight(P[j].m, P[j].rho0, w_bar(r, P[i].h, P[j].h))
-        if P[j].phase != P[i].phase:
-            ret[1] = 1.0
+        ret += continuity.reinit_weight(P[j].m, P[j].rho0, w_bar(r, P[i].h, P[j].h))
 
     @ti.kernel
     def density_reinit(self, reinit: ti.template()):
-        """Interface flag (another phase within 2 st_support h) and, if ``reinit``, the
-        volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0."""
+        """Interface flag (another phase in the cells within 2 st_support h) and, if ``reinit``,
+        the volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            s = ti.Vector([0.0, 0.0])
-            self.grid.for_each_within(i, self.hs, self._t_reinit, s)
-            P[i].aux = P[i].rho0 * s[0] / self.s0
-            P[i].near = ti.cast(s[1], ti.i32)
+            P[i].near = self.grid.other_phase_near(i, self.hs)
+            if ti.static(reinit):
+                s = 0.0
+                self.grid.for_each(i, self._t_reinit, s)
+                P[i].aux = P[i].rho0 * s / self.s0
         if ti.static(reinit):
             for i in range(self.state.n_active[None]):
                 P[i].rho = P[i].aux

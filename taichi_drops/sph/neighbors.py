@@ -24,6 +24,11 @@ def min_image(d, box):
 
 
 
+def cells_for(scale: float) -> int:
+    """Cells to scan each way for a reach of ``scale`` supports (cells are half a support)."""
+    return math.ceil(2.0 * scale - 1e-9)
+
+
 @ti.data_oriented
 class CellGrid:
     """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths <= ``h_max``."""
@@ -47,6 +52,7 @@ class CellGrid:
         self.count = ti.field(ti.i32, ncell)
         self.start = ti.field(ti.i32, ncell + 1)
         self.fill = ti.field(ti.i32, ncell)
+        self.phases = ti.field(ti.i32, ncell)  # bit k set: a particle of phase k is in the cell
 
     @ti.func
     def cell_xy(self, x):
@@ -57,6 +63,7 @@ class CellGrid:
     def _bin(self):
         for c in range(self.nx * self.ny):
             self.count[c] = 0
+            self.phases[c] = 0
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             x = P[i].x - self.box * ti.floor(P[i].x / self.box)  # wrap into [0, L)
@@ -65,6 +72,7 @@ class CellGrid:
             c = cy * self.nx + cx
             self.cell_of[i] = c
             ti.atomic_add(self.count[c], 1)
+            ti.atomic_or(self.phases[c], 1 << P[i].phase)
 
     @ti.kernel
     def _prefix(self):
@@ -89,6 +97,22 @@ class CellGrid:
         self.state.gather(self.order)
 
     @ti.func
+    def other_phase_near(self, i, scale: ti.template()) -> ti.i32:
+        """1 if a cell within the reach of scale supports of i holds another phase (a cheap
+        superset of "another phase within 2 scale h_max"; cell masks are set at rebuild)."""
+        K = ti.static(cells_for(scale))
+        P = ti.static(self.state.P)
+        xi = P[i].x
+        cx, cy = self.cell_xy(xi - self.box * ti.floor(xi / self.box))
+        other = 1 << (1 - P[i].phase)
+        hit = 0
+        for ox, oy in ti.ndrange((-K, K + 1), (-K, K + 1)):
+            c = ((cy + oy + self.ny) % self.ny) * self.nx + (cx + ox + self.nx) % self.nx
+            if self.phases[c] & other:
+                hit = 1
+        return hit
+
+    @ti.func
     def for_each(self, i, task: ti.template(), ret: ti.template()):
         """Call ``task(i, j, d, r, ret)`` for every j (self included) with r < 2 max(h_i, h_j).
 
@@ -101,7 +125,7 @@ class CellGrid:
     def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
         """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
         compile-time constant (the scan then covers ceil(2 scale) cells each way)."""
-        K = ti.static(math.ceil(2.0 * scale - 1e-9))
+        K = ti.static(cells_for(scale))
         ti.static_assert(2 * K + 1 <= self.nx and 2 * K + 1 <= self.ny)
         P = ti.static(self.state.P)
         xi = P[i].x
