@@ -366,5 +366,3 @@ class Solver:
             self.acoustic_step(dt, self.shift_c if k == n - 1 else 0.0)
         return dict(Dt=Dt, dt=dt, n_acoustic=n, **timestep.binding(lim), **stats)
 
-
-SUPPORT_RADIUS = SUPPORT  # re-exported for callers that size boxes

@@ -47,8 +47,6 @@ def particle_type():
     )
 
 
-# Fields the host provides when it creates particles; the rest start at zero.
-INPUT_FIELDS = ("x", "u", "m", "rho", "rho0", "h", "phase", "tag")
 
 
 @ti.data_oriented
