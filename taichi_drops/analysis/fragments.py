@@ -17,6 +17,7 @@ from ..state import LIQUID, ParticleState
 @dataclass
 class Fragment:
     mass: float
+    area: float  # sum of m/rho [D^2]
     n: int
     centroid: np.ndarray
     velocity: np.ndarray
@@ -72,6 +73,7 @@ def fragments(snap: dict[str, np.ndarray], box: tuple[float, float]) -> list[Fra
     """Per-fragment mass, size, centroid (periodic), velocity and composition, largest first."""
     liq = snap["phase"] == LIQUID
     lab, m, x, u, tag = (snap[k][liq] for k in ("label", "m", "x", "u", "tag"))
+    vol = m / snap["rho"][liq]
     roots, inv = np.unique(lab, return_inverse=True)
     L = np.asarray(box, dtype=float)
     # reference point per fragment: one of its particles; offsets use the minimum image
@@ -82,12 +84,13 @@ def fragments(snap: dict[str, np.ndarray], box: tuple[float, float]) -> list[Fra
     d -= L * np.round(d / L)
     k = len(roots)
     mass = np.bincount(inv, m, k)
+    area = np.bincount(inv, vol, k)
     cnt = np.bincount(inv, minlength=k)
     cen = ref + np.stack([np.bincount(inv, m * d[:, a], k) for a in (0, 1)], 1) / mass[:, None]
     cen -= L * np.floor(cen / L)
     vel = np.stack([np.bincount(inv, m * u[:, a], k) for a in (0, 1)], 1) / mass[:, None]
     tags = np.unique(tag)
     comp = {int(t): np.bincount(inv, m * (tag == t), k) / mass for t in tags}
-    out = [Fragment(float(mass[f]), int(cnt[f]), cen[f], vel[f],
+    out = [Fragment(float(mass[f]), float(area[f]), int(cnt[f]), cen[f], vel[f],
                     {t: float(c[f]) for t, c in comp.items()}) for f in range(k)]
     return sorted(out, key=lambda f: -f.mass)

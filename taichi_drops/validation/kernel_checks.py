@@ -64,15 +64,19 @@ class _Counter:
             self.ids[i] = acc[1]
 
 
-def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1) -> int:
-    """Number of particles whose cell-search neighbour set differs from brute force."""
+def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1,
+                       grid_h: float = 1.0) -> int:
+    """Number of particles whose cell-search neighbour set differs from brute force.
+
+    ``grid_h`` < 1 builds the grid for too small an h_max (the comparison must then fail).
+    """
     rng = np.random.default_rng(seed)
     x = rng.random((n, 2)) * np.array(box)
     h = h0 * (1.0 + 0.5 * rng.random(n))
     st = ParticleState(n)
     st.load(dict(x=x, h=h, m=np.ones(n), rho=np.ones(n), rho0=np.ones(n),
                  phase=np.zeros(n, np.int32)))
-    grid = CellGrid(st, box, h.max(), skin=0.1)
+    grid = CellGrid(st, box, h.max() * grid_h, skin=0.0 if grid_h < 1 else 0.1)
     grid.rebuild()
     c = _Counter(st, grid)
     c.count()

@@ -16,16 +16,11 @@ from . import Result
 
 
 def main_area(sim: Simulation, labeler: FragmentLabeler, box) -> tuple[float, int]:
+    """Area of the largest liquid fragment and the number of fragments."""
     sim.solver.grid.rebuild()
     labeler.label()
-    s = sim.snapshot()
-    frags = fragments(s, box)
-    liq = s["phase"] == LIQUID
-    lab = s["label"][liq]
-    main_label = np.bincount(lab - lab.min()).argmax() + lab.min()
-    sel = liq.copy()
-    sel[liq] = lab == main_label
-    return float((s["m"][sel] / s["rho"][sel]).sum()), len(frags)
+    frags = fragments(sim.snapshot(), box)
+    return frags[0].area, len(frags)
 
 
 def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides) -> list[Result]:
