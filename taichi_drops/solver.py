@@ -27,11 +27,11 @@ from .state import LIQUID, ParticleState
 class Solver:
     """Owns the kernels for one particle pool; build a new one after the pool is re-allocated."""
 
-    def __init__(self, cfg: Config, state: ParticleState, h_max: float | None = None):
+    def __init__(self, cfg: Config, state: ParticleState):
         self.cfg = cfg
         self.state = state
         self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
-        self.grid = CellGrid(state, lattice_box(cfg), h_max or cfg.h, cfg.skin)
+        self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin)
         self.c = cfg.c_sound
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0

@@ -34,6 +34,8 @@ def particle_type():
         rho0=real,  # reference density of the particle's phase [rho_L]
         p=real,  # pressure [rho_L U^2]
         h=real,  # smoothing length [D]
+        hr=real,  # bound on h_j of every j with r_ij < 2 h_j: sets the neighbour-search reach [D]
+        mr=real,  # reference mass of the particle's band (paper eq. 20) [rho_L D^2]
         drho=real,  # density rate [rho_L U/D]
         kappa=real,  # interface curvature [1/D]
         gmag=real,  # |colour gradient| (interface indicator) [1/D]
@@ -44,6 +46,7 @@ def particle_type():
         tag=ti.i32,  # drop of origin: 1 or 2 for liquid, 0 for gas
         pid=ti.i32,  # unique particle id (stable through sorting)
         label=ti.i32,  # liquid fragment label (analysis)
+        flag=ti.i32,  # adaptive-resolution event of the current call (asr.py)
     )
 
 
@@ -60,6 +63,7 @@ class ParticleState:
         self.scratch = rec.field(shape=self.capacity)  # for reordering
         self.n_active = ti.field(ti.i32, shape=())
         self.overflow = ti.field(ti.i32, shape=())
+        self.next_pid = ti.field(ti.i32, shape=())  # id of the next particle created
 
     @property
     def n(self) -> int:
@@ -77,9 +81,14 @@ class ParticleState:
             full[k][:n] = v
         if "pid" not in arrays:
             full["pid"][:n] = np.arange(n)
+        if "hr" not in arrays and "h" in arrays:
+            full["hr"][:n] = arrays["h"]
+        if "mr" not in arrays and "m" in arrays:
+            full["mr"][:n] = arrays["m"]
         self.P.from_numpy(full)
         self.n_active[None] = n
         self.overflow[None] = 0
+        self.next_pid[None] = int(full["pid"][:n].max()) + 1 if n else 0
 
     def snapshot(self, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
         """Numpy copies of the live records (every field, or ``keys``)."""

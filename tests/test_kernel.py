@@ -31,7 +31,7 @@ def test_kernel_is_c2_and_compact():
 def test_neighbour_search_detects_a_wrong_radius():
     # the brute-force comparison can fail: a grid built for too small an h misses pairs
     assert kernel_checks.neighbour_mismatch(n=500, h0=0.03) == 0
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, grid_h=0.6) > 0
+    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, bound=False) > 0
 
 
 def test_lattice_sum_scale_free():

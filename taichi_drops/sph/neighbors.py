@@ -2,10 +2,12 @@
 
 Every rebuild sorts the particle records by cell (whole records move, so neighbours sit close in
 memory) and stores each cell's range. A pair (i, j) interacts when r < 2 max(h_i, h_j). Cells
-are half a support wide (support = 2 h_max (1 + skin)), so a search of reach ``scale`` supports
-scans (2K+1)^2 cells, K = ceil(2 scale): a row of cells is one contiguous range of records
-(except where it wraps around the periodic box). Partners are found even after each particle
-drifts by up to skin * h_max since the rebuild.
+are half a support of the finest particles wide (support = 2 h_cell (1 + skin)). Particle i
+scans the cells within 2 hr_i (1 + skin), where hr_i >= h_i bounds the smoothing length of
+every particle that can reach i (with adaptive resolution h varies smoothly in space, so the
+bound is local: asr.py sets it; at uniform resolution hr = h and the scan is 5 x 5 cells).
+A row of cells is one contiguous range of records (except where it wraps around the periodic
+box). Partners are found even after each particle drifts by up to skin * h since the rebuild.
 """
 
 
@@ -24,22 +26,18 @@ def min_image(d, box):
 
 
 
-def cells_for(scale: float) -> int:
-    """Cells to scan each way for a reach of ``scale`` supports (cells are half a support)."""
-    return math.ceil(2.0 * scale - 1e-9)
-
-
 @ti.data_oriented
 class CellGrid:
-    """Uniform periodic cell grid over the box ``(Lx, Ly)`` for smoothing lengths <= ``h_max``."""
+    """Uniform periodic cell grid over the box ``(Lx, Ly)``, cells sized for ``h_cell`` (the
+    finest smoothing length)."""
 
-    def __init__(self, state: ParticleState, box: tuple[float, float], h_max: float,
+    def __init__(self, state: ParticleState, box: tuple[float, float], h_cell: float,
                  skin: float = 0.2):
         self.state = state
         self.box = ti.Vector([float(box[0]), float(box[1])])
-        self.h_max = float(h_max)
+        self.h_cell = float(h_cell)
         self.skin = float(skin)
-        size = 0.5 * SUPPORT * h_max * (1.0 + skin)
+        size = 0.5 * SUPPORT * h_cell * (1.0 + skin)
         self.nx = math.floor(box[0] / size)
         self.ny = math.floor(box[1] / size)
         if self.nx < 5 or self.ny < 5:
@@ -97,16 +95,24 @@ class CellGrid:
         self.state.gather(self.order)
 
     @ti.func
+    def reach_cells(self, i, scale: ti.template()):
+        """Cells to scan each way (x, y) for pairs with r < 2 scale max(h_i, h_j)."""
+        reach = SUPPORT * scale * ti.max(self.state.P[i].h, self.state.P[i].hr) * (1.0 + self.skin)
+        kx = ti.cast(ti.ceil(reach / self.cell_size[0] - 1e-6), ti.i32)
+        ky = ti.cast(ti.ceil(reach / self.cell_size[1] - 1e-6), ti.i32)
+        return ti.min(kx, (self.nx - 1) // 2), ti.min(ky, (self.ny - 1) // 2)
+
+    @ti.func
     def other_phase_near(self, i, scale: ti.template()) -> ti.i32:
         """1 if a cell within the reach of scale supports of i holds another phase (a cheap
-        superset of "another phase within 2 scale h_max"; cell masks are set at rebuild)."""
-        K = ti.static(cells_for(scale))
+        superset of "another phase within 2 scale max(h_i, h_j)"; cell masks are set at rebuild)."""
         P = ti.static(self.state.P)
         xi = P[i].x
         cx, cy = self.cell_xy(xi - self.box * ti.floor(xi / self.box))
+        kx, ky = self.reach_cells(i, scale)
         other = 1 << (1 - P[i].phase)
         hit = 0
-        for ox, oy in ti.ndrange((-K, K + 1), (-K, K + 1)):
+        for ox, oy in ti.ndrange((-kx, kx + 1), (-ky, ky + 1)):
             c = ((cy + oy + self.ny) % self.ny) * self.nx + (cx + ox + self.nx) % self.nx
             if self.phases[c] & other:
                 hit = 1
@@ -124,23 +130,24 @@ class CellGrid:
     @ti.func
     def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
         """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
-        compile-time constant (the scan then covers ceil(2 scale) cells each way)."""
-        K = ti.static(cells_for(scale))
-        ti.static_assert(2 * K + 1 <= self.nx and 2 * K + 1 <= self.ny)
+        compile-time constant."""
         P = ti.static(self.state.P)
         xi = P[i].x
         hi = P[i].h
         cx, cy = self.cell_xy(xi - self.box * ti.floor(xi / self.box))
-        inner = cx - K >= 0 and cx + K < self.nx
-        for oy in ti.static(range(-K, K + 1)):
+        kx, ky = self.reach_cells(i, scale)
+        inner = cx - kx >= 0 and cx + kx < self.nx
+        parts = 2 * kx + 1
+        if inner:
+            parts = 1  # the whole row of cells is one contiguous range
+        for oy in range(-ky, ky + 1):
             row = ((cy + oy + self.ny) % self.ny) * self.nx
-            for part in range(2 * K + 1):
+            for part in range(parts):
                 lo, hi_ = 0, 0
-                if inner:  # the whole row of cells is one contiguous range
-                    if part == 0:
-                        lo, hi_ = self.start[row + cx - K], self.start[row + cx + K + 1]
+                if inner:
+                    lo, hi_ = self.start[row + cx - kx], self.start[row + cx + kx + 1]
                 else:
-                    c = row + (cx + part - K + self.nx) % self.nx
+                    c = row + (cx + part - kx + self.nx) % self.nx
                     lo, hi_ = self.start[c], self.start[c + 1]
                 for j in range(lo, hi_):
                     d = min_image(xi - P[j].x, self.box)

@@ -65,18 +65,27 @@ class _Counter:
 
 
 def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1,
-                       grid_h: float = 1.0) -> int:
+                       bound: bool = True, spread: float = 3.0) -> int:
     """Number of particles whose cell-search neighbour set differs from brute force.
 
-    ``grid_h`` < 1 builds the grid for too small an h_max (the comparison must then fail).
+    Smoothing lengths grow smoothly across the box, h = h0 (1 + spread x / Lx) (as adaptive
+    resolution makes them), so cells of h0 must be scanned to each particle's reach bound hr.
+    ``bound=False`` sets hr = h (no bound on the neighbours' h): the comparison must then fail.
     """
     rng = np.random.default_rng(seed)
     x = rng.random((n, 2)) * np.array(box)
-    h = h0 * (1.0 + 0.5 * rng.random(n))
+    s = x[:, 0] / box[0]
+    h = h0 * (1.0 + spread * np.minimum(s, 1.0 - s) * 2.0 * rng.uniform(0.9, 1.0, n))
+    hr = h.copy()
+    if bound:  # the largest h within 2 h_j (1 + skin) of each particle
+        d = x[:, None, :] - x[None, :, :]
+        d -= np.array(box) * np.round(d / np.array(box))
+        r = np.linalg.norm(d, axis=2)
+        hr = np.where(r < 2.4 * h[None, :], h[None, :], 0.0).max(1)
     st = ParticleState(n)
-    st.load(dict(x=x, h=h, m=np.ones(n), rho=np.ones(n), rho0=np.ones(n),
+    st.load(dict(x=x, h=h, hr=hr, m=np.ones(n), rho=np.ones(n), rho0=np.ones(n),
                  phase=np.zeros(n, np.int32)))
-    grid = CellGrid(st, box, h.max() * grid_h, skin=0.0 if grid_h < 1 else 0.1)
+    grid = CellGrid(st, box, h0, skin=0.1)
     grid.rebuild()
     c = _Counter(st, grid)
     c.count()
