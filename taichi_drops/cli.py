@@ -36,6 +36,8 @@ def _config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any config key (repeatable); 'taichi-drops presets --keys' "
                    "lists them")
+    p.add_argument("--asr", choices=("on", "off"), default=None,
+                   help="adaptive resolution in the gas (the config key asr); off: uniform")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -20,13 +20,21 @@ def _init(args: argparse.Namespace) -> runtime.Runtime:
     return runtime.init(args.arch, args.fp, args.threads)
 
 
+def _overrides(args: argparse.Namespace) -> dict[str, str]:
+    """``--set`` pairs plus ``--asr on|off``."""
+    over = config_mod.parse_set(args.set)
+    if args.asr is not None:
+        over["asr"] = args.asr
+    return over
+
+
 # ---------------------------------------------------------------------------------------------
 def run(args: argparse.Namespace) -> int:
     from . import presets
 
     over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end")
             if getattr(args, k) is not None}
-    over.update(config_mod.parse_set(args.set))
+    over.update(_overrides(args))
     cfg = config_mod.make(presets.load(args.preset), **over)
     name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
@@ -117,7 +125,7 @@ def validate(args: argparse.Namespace) -> int:
         if c not in reg:
             raise ConfigError(f"case: unknown validation case {c!r}; choose one of "
                               f"{', '.join(reg)} or all")
-    over = config_mod.parse_set(args.set)
+    over = _overrides(args)
     if over:
         config_mod.make(**over)  # validate the keys before any run
     for k in ("sigma", "resolution", "t_end"):
@@ -171,7 +179,7 @@ def bench(args: argparse.Namespace) -> int:
         raise ConfigError(f"reference: no such file {args.reference!r}")
     if args.pysph and not Path(args.pysph).is_file():
         raise ConfigError(f"pysph: no such interpreter {args.pysph!r}")
-    over = config_mod.parse_set(args.set)
+    over = _overrides(args)
     rt = _init(args)
     rows = [square_droplet(n, args.steps, **over) for n in sizes]
     ref = None

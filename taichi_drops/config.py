@@ -87,6 +87,21 @@ class Config:
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)
     beta_gas: float = _f(0.2, "Monaghan beta, gas pairs (paper)", 0.0, 10.0)
+    # --- adaptive spatial resolution (paper section II.B, METHOD section 2) --------------------
+    asr: bool = _f(False, "adaptive resolution in the gas (on/off; off: uniform reference)")
+    asr_k: float = _f(4.0, "band width K: band k is K spacings of its own size wide (eq. 19)",
+                      3.0, 50.0)
+    asr_cr: float = _f(1.2, "spacing ratio C_r of neighbouring bands (eq. 19)", 1.0, 2.0,
+                       lo_open=True)
+    asr_ds_max: float = _f(0.25, "coarsest gas spacing (cap on the bands) [D]", 0.0, 2.0,
+                           lo_open=True)
+    asr_gamma_s: float = _f(1.5, "split a gas particle when m/m_r > gamma_s (eq. 21)", 1.0, 10.0,
+                            lo_open=True)
+    asr_gamma_m: float = _f(0.5, "merge a gas particle when m/m_r < gamma_m (eq. 23)", 0.0, 1.0,
+                            lo_open=True, hi_open=True)
+    asr_lambda: float = _f(0.6, "daughter separation lambda, in parent spacings (eq. 22)", 0.0,
+                           1.0, lo_open=True)
+    asr_interval: int = _f(10, "outer steps between adaptation calls", 1, 100000)
 
     # --- derived numbers (units D = U = rho_L = 1) --------------------------------------------
     @property
@@ -139,6 +154,18 @@ def _check(cfg: Config) -> None:
     if not (bx > 0 and by > 0):
         raise ConfigError(f"box: both sides must be positive, got {cfg.box!r}")
     support = 2.0 * cfg.h * cfg.st_support * (1.0 + cfg.skin)
+    if cfg.asr:
+        if cfg.asr_gamma_s <= 2.0 * cfg.asr_gamma_m:
+            raise ConfigError(f"asr_gamma_s: must exceed 2 asr_gamma_m = {2 * cfg.asr_gamma_m:g}"
+                              f" (else daughters merge again at once), got {cfg.asr_gamma_s:g}")
+        if cfg.asr_ds_max < cfg.dx:
+            raise ConfigError(f"asr_ds_max: must be at least the finest spacing {cfg.dx:g} D, "
+                              f"got {cfg.asr_ds_max:g}")
+        per_ds = 2.0 * max(1.0, cfg.st_support) * cfg.h_factor * (1.0 + cfg.skin)
+        if min(bx, by) < 2.0 * per_ds * cfg.asr_ds_max:
+            raise ConfigError(f"asr_ds_max: a coarse particle's reach {per_ds * cfg.asr_ds_max:.3g}"
+                              f" D exceeds half the box {tuple(cfg.box)}; must be at most "
+                              f"{min(bx, by) / (2.0 * per_ds):.3g} D")
     if min(bx, by) < 3.0 * support:
         raise ConfigError(f"box: each side must be at least 3 kernel supports ({3 * support:.3g} D)"
                           f" at this resolution, got {cfg.box!r}")

@@ -7,6 +7,8 @@ frame and the drop placement follow paper eqs. 1-5 and METHOD §3.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .config import Config, ConfigError
@@ -49,8 +51,60 @@ def drop_centres(cfg: Config) -> list[tuple[np.ndarray, float, np.ndarray]]:
     return drops
 
 
+def _lattice(L: tuple[float, float], n: tuple[int, int]) -> np.ndarray:
+    gx, gy = np.meshgrid((np.arange(n[0]) + 0.5) * L[0] / n[0],
+                         (np.arange(n[1]) + 0.5) * L[1] / n[1], indexing="ij")
+    return np.stack([gx.ravel(), gy.ravel()], axis=1)
+
+
+def liquid_distance(cfg: Config, x: np.ndarray) -> np.ndarray:
+    """Distance of points to the liquid of the initial layout (0 inside), minimum image [D]."""
+    L = np.array(lattice_box(cfg))
+    if cfg.case == "square":
+        rel = x - 0.5 * L
+        rel -= L * np.round(rel / L)
+        q = np.abs(rel) - 0.5
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1)
+    d = np.full(len(x), np.inf)
+    for c, r, _ in drop_centres(cfg):
+        rel = x - c
+        rel -= L * np.round(rel / L)
+        d = np.minimum(d, np.maximum(np.linalg.norm(rel, axis=1) - r, 0.0))
+    return d
+
+
+def gas_bands(cfg: Config, fine_gas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Gas positions and masses laid out directly at the band spacing of eq. (19).
+
+    Band 0 keeps the points of the fine lattice (continuous with the liquid); band k >= 1 is
+    cut from a lattice of spacing min(C_r^k dS_0, dS_max) (adjusted to fit the periodic box).
+    The seams between bands are evened out by :meth:`taichi_drops.asr.Adapter.relax`.
+    """
+    L = lattice_box(cfg)
+    ds0, K, cr = cfg.dx, cfg.asr_k, cfg.asr_cr
+
+    def band(d: np.ndarray) -> np.ndarray:
+        return np.floor(np.log1p(d * (cr - 1.0) / (K * ds0)) / np.log(cr) + 1e-12).astype(int)
+
+    k_cap = max(0, math.ceil(math.log(cfg.asr_ds_max / ds0) / math.log(cr) - 1e-9))
+    d0 = liquid_distance(cfg, fine_gas)
+    keep = band(d0) == 0 if k_cap > 0 else np.ones(len(fine_gas), bool)
+    xs, ms = [fine_gas[keep]], [np.full(keep.sum(), cfg.rho_gas * ds0 * ds0)]
+    for k in range(1, k_cap + 1):
+        s = min(ds0 * cr**k, cfg.asr_ds_max)
+        n = (max(1, round(L[0] / s)), max(1, round(L[1] / s)))
+        p = _lattice(L, n)
+        b = band(liquid_distance(cfg, p))
+        sel = (b == k) if k < k_cap else (b >= k)
+        xs.append(p[sel])
+        ms.append(np.full(sel.sum(), cfg.rho_gas * L[0] / n[0] * L[1] / n[1]))
+    return np.concatenate(xs), np.concatenate(ms)
+
+
 def particles(cfg: Config) -> dict[str, np.ndarray]:
-    """Arrays for :meth:`ParticleState.load`: x, u, m, rho, rho0, h, phase, tag."""
+    """Arrays for :meth:`ParticleState.load`: x, u, m, rho, rho0, h, phase, tag.
+
+    With adaptive resolution the gas is laid out at the band spacing (:func:`gas_bands`)."""
     dx = cfg.dx
     Lx, Ly = lattice_box(cfg)
     nx, ny = round(Lx / dx), round(Ly / dx)
@@ -81,5 +135,19 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
         u[tag == 1, 0] = m2 / (m1 + m2)
         u[tag == 2, 0] = -m1 / (m1 + m2)
     rho0 = np.where(phase == LIQUID, 1.0, cfg.rho_gas)
-    return dict(x=x, u=u, m=rho0 * dx * dx, rho=rho0.copy(), rho0=rho0,
-                h=np.full(n, cfg.h), phase=phase, tag=tag)
+    m = rho0 * dx * dx
+    if cfg.asr:
+        liq = phase == LIQUID
+        gx_, gm_ = gas_bands(cfg, x[~liq])
+        ng = len(gx_)
+        x = np.concatenate([x[liq], gx_])
+        u = np.concatenate([u[liq], np.zeros((ng, 2))])
+        m = np.concatenate([m[liq], gm_])
+        rho0 = np.concatenate([rho0[liq], np.full(ng, cfg.rho_gas)])
+        phase = np.concatenate([phase[liq], np.full(ng, GAS, dtype=np.int32)])
+        tag = np.concatenate([tag[liq], np.zeros(ng, dtype=np.int32)])
+        n = len(x)
+        h = cfg.h_factor * np.sqrt(m / rho0)
+    else:
+        h = np.full(n, cfg.h)
+    return dict(x=x, u=u, m=m, rho=rho0.copy(), rho0=rho0, h=h, phase=phase, tag=tag)

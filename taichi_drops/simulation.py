@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import initial
+from .asr import Adapter
 from .config import Config
 from .solver import Solver
 from .state import ParticleState
@@ -36,13 +37,22 @@ class Diagnostics:
 class Simulation:
     """One run of a configuration: particles, solver, clock and diagnostics."""
 
-    def __init__(self, cfg: Config, diag_interval: float = 0.05, capacity_factor: float = 1.25):
+    def __init__(self, cfg: Config, diag_interval: float = 0.05, capacity_factor: float = 1.25,
+                 relax_iterations: int = 60):
         self.cfg = cfg
         arrays = initial.particles(cfg)
         n = len(arrays["x"])
+        if cfg.asr:
+            capacity_factor = max(capacity_factor, 1.5)
         self.state = ParticleState(max(n + 16, math.ceil(n * capacity_factor)))
         self.state.load(arrays)
         self.solver = Solver(cfg, self.state)
+        self.adapter: Adapter | None = None
+        self.asr_totals = dict(calls=0, split=0, merge=0, grown=0, wall_s=0.0)
+        self.asr_audit: list[list[float]] | None = None  # set to [] to audit every ASR call
+        if cfg.asr:
+            self.adapter = Adapter(cfg, self.state, self.solver.grid)
+            self.adapter.relax(relax_iterations)
         self.t = 0.0
         self.step = 0  # outer steps
         self.acoustic_steps = 0
@@ -72,6 +82,8 @@ class Simulation:
             if self.t >= self._next_diag - 1e-12:
                 self.record()
                 self._next_diag += self.diag.interval
+            if self.adapter is not None and self.step % self.cfg.asr_interval == 0:
+                self.adapt()
             info = self.solver.outer_step(min(t_end, self._next_diag) - self.t)
             self.t += info["Dt"]
             self.step += 1
@@ -87,6 +99,41 @@ class Simulation:
         if self.t >= t_end - 1e-12 and (not self.diag.rows or self.diag.rows[-1]["t"] < self.t):
             self.record()
         self.wall += time.perf_counter() - start
+
+    def adapt(self) -> dict[str, int]:
+        """One adaptation call; grows the pool (host re-allocation) when the splits need room."""
+        before = self._audit_row() if self.asr_audit is not None else None
+        t0 = time.perf_counter()
+        res = self.adapter.adapt()
+        if res is None:
+            self.grow(math.ceil(1.25 * self.adapter.need) + 64)
+            res = self.adapter.adapt()
+        a = self.asr_totals
+        a["calls"] += 1
+        a["split"] += res["split"]
+        a["merge"] += res["merge"]
+        a["wall_s"] += time.perf_counter() - t0
+        if before is not None:
+            self.asr_audit.append(before + self._audit_row()[:4])
+        return res
+
+    def _audit_row(self) -> list[float]:
+        """mass_liquid, mass_gas, P_x, P_y, sum m|u|, n (numpy sums of a snapshot, f64)."""
+        s = self.snapshot(("m", "u", "phase"))
+        m, u = s["m"].astype(np.float64), s["u"].astype(np.float64)
+        liq = s["phase"] == 1
+        p = m[:, None] * u
+        return [float(m[liq].sum()), float(m[~liq].sum()), float(p[:, 0].sum()),
+                float(p[:, 1].sum()), float(np.abs(p).sum()), float(len(m))]
+
+    def grow(self, capacity: int) -> None:
+        """Re-allocate the pool with room for ``capacity`` records, keeping every particle;
+        the solver and adapter are rebuilt for the new fields."""
+        self.state = self.state.grown(capacity)
+        self.solver = Solver(self.cfg, self.state)
+        if self.adapter is not None:
+            self.adapter = Adapter(self.cfg, self.state, self.solver.grid)
+        self.asr_totals["grown"] += 1
 
     def snapshot(self, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
         return self.state.snapshot(keys)

@@ -18,7 +18,7 @@ from . import timestep
 from .config import Config
 from .initial import lattice_box
 from .sph import continuity, eos, pressure, shift, surface_tension, viscosity
-from .sph.kernel import SUPPORT, dw_bar, lattice_sum, w_bar
+from .sph.kernel import SUPPORT, dw_bar, lattice_sum_table, sigma0, w_bar
 from .sph.neighbors import CellGrid
 from .state import LIQUID, ParticleState
 
@@ -36,7 +36,9 @@ class Solver:
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
         self.mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
-        self.s0 = lattice_sum(cfg.h_factor)
+        s0 = lattice_sum_table()
+        self.s0 = ti.field(float, len(s0))
+        self.s0.from_numpy(s0.astype(self.s0.to_numpy().dtype))
         self.riemann_p = cfg.pressure == "riemann"
         self.diss = {"riemann": 1, "monaghan": 2, "none": 0}[cfg.dissipation]
         self.reinit = cfg.density == "reinit"
@@ -76,14 +78,16 @@ class Solver:
     @ti.kernel
     def density_reinit(self, reinit: ti.template()):
         """Interface flag (another phase in the cells within 2 st_support h) and, if ``reinit``,
-        the volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0."""
+        the volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0,
+        sigma_0 the lattice sum at the particle's own h / sqrt(V0)."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             P[i].near = self.grid.other_phase_near(i, self.hs)
             if ti.static(reinit):
                 s = 0.0
                 self.grid.for_each(i, self._t_reinit, s)
-                P[i].aux = P[i].rho0 * s / self.s0
+                ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
+                P[i].aux = P[i].rho0 * s / sigma0(self.s0, ratio)
         if ti.static(reinit):
             for i in range(self.state.n_active[None]):
                 P[i].rho = P[i].aux

@@ -75,3 +75,23 @@ def lattice_sum(h_factor: float) -> float:
     ij = np.arange(-n, n + 1, dtype=float)
     xx, yy = np.meshgrid(ij, ij)
     return float(w_np(np.hypot(xx, yy), h_factor).sum())
+
+
+# sigma_0 as a function of h / sqrt(V): with adaptive resolution each particle's h follows the
+# local band spacing while its volume lags by up to the split/merge thresholds, so the density
+# re-initialisation divides by the lattice sum of the particle's own ratio (self term included).
+TABLE_LO, TABLE_STEP, TABLE_N = 0.8, 0.005, 441  # ratios 0.8 ... 3.0
+
+
+def lattice_sum_table() -> np.ndarray:
+    return np.array([lattice_sum(TABLE_LO + k * TABLE_STEP) for k in range(TABLE_N)])
+
+
+@ti.func
+def sigma0(table, ratio):
+    """Linear interpolation of :func:`lattice_sum_table` at h/sqrt(V) = ``ratio`` (clamped)."""
+    s = (ti.min(ti.max(ratio, TABLE_LO), TABLE_LO + (TABLE_N - 1) * TABLE_STEP) - TABLE_LO) \
+        / TABLE_STEP
+    k = ti.min(ti.cast(ti.floor(s), ti.i32), TABLE_N - 2)
+    t = s - k
+    return (1.0 - t) * table[k] + t * table[k + 1]

@@ -62,7 +62,7 @@ def save_json(results: list[Result], path: str | Path) -> None:
 
 
 def registry() -> dict[str, Callable[..., list[Result]]]:
-    from . import collision, kernel_checks, laplace, oscillation, translation
+    from . import asr_checks, collision, kernel_checks, laplace, oscillation, translation
 
     return {
         "kernel": kernel_checks.run,
@@ -71,4 +71,7 @@ def registry() -> dict[str, Callable[..., list[Result]]]:
         "translation": translation.run,
         "conservation": collision.run_conservation,
         "collision": collision.run,
+        "asr-conservation": asr_checks.conservation,
+        "asr-bands": asr_checks.bands,
+        "asr-count": asr_checks.count,
     }

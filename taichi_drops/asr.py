@@ -1,0 +1,306 @@
+"""Adaptive spatial resolution (SPH-ASR; paper section II.B, METHOD section 2), in Taichi kernels.
+
+One call of :meth:`Adapter.adapt` (every ``asr_interval`` outer steps, on a freshly sorted grid):
+
+1. interface particles: liquid with a gas particle in the cells within its support;
+2. distance d_i of every gas particle to the nearest interface particle (brute force over the
+   compacted interface list; it replaces the paper's band-by-band propagation, same bands);
+3. band k_i and reference spacing dS_i = min(dS_0 C_r^k, dS_max) (eq. 19), reference mass
+   m_r = rho_0 dS_i^2 (eq. 20); the liquid keeps dS_0 (paper Fig. 3). The smoothing length is a
+   field of the distance, h = h_factor (dS_0 + d (C_r - 1)/K): the continuous interpolation of
+   eq. 19 through each band's inner edge, so neighbours' h differ by a few per cent and the
+   search reach bound hr stays local;
+4. merge (eqs. 23-24) of mutual nearest pairs of light gas particles (m/m_r < gamma_m), at the
+   centre of mass with the summed mass, momentum and volume;
+5. split (eqs. 21-22) of heavy gas particles (m/m_r > gamma_s) into two daughters at
+   r +/- (lambda/2) dS e, e perpendicular to the nearest same-phase neighbour; a daughter takes
+   a free slot of the pool (atomic counter; the overflow flag is raised instead of writing past
+   the end, and the host grows the pool first when it sees the count would not fit);
+6. compaction of the pool (merged-away records removed).
+Mass, momentum and volume are conserved by every event (to round-off). Physics only: no IO.
+"""
+
+import math
+
+import taichi as ti
+
+from .config import Config
+from .sph import shift
+from .sph.kernel import dw_bar
+from .sph.neighbors import CellGrid, min_image
+from .state import GAS, LIQUID, ParticleState
+
+NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag``
+
+
+def band_spacing(cfg: Config, d: float) -> float:
+    """Eq. (19) on the host: reference spacing of a gas particle at distance d [D]."""
+    ds0, K, cr = cfg.dx, cfg.asr_k, cfg.asr_cr
+    k = max(0, math.floor(math.log(1.0 + max(d, 0.0) * (cr - 1.0) / (K * ds0)) / math.log(cr)))
+    return min(ds0 * cr**k, cfg.asr_ds_max)
+
+
+def band_edge(cfg: Config, k: int) -> float:
+    """Outer edge B_k = K dS_0 (C_r^(k+1) - 1)/(C_r - 1) of band k [D]."""
+    return cfg.asr_k * cfg.dx * (cfg.asr_cr ** (k + 1) - 1.0) / (cfg.asr_cr - 1.0)
+
+
+def ramp_spacing(cfg: Config, d: float) -> float:
+    """The smoothing-length spacing dS_0 + d (C_r - 1)/K, capped at dS_max [D]."""
+    return min(cfg.dx + max(d, 0.0) * (cfg.asr_cr - 1.0) / cfg.asr_k, cfg.asr_ds_max)
+
+
+@ti.data_oriented
+class Adapter:
+    def __init__(self, cfg: Config, state: ParticleState, grid: CellGrid):
+        self.cfg = cfg
+        self.state = state
+        self.grid = grid
+        self.ds0 = cfg.dx
+        self.K = float(cfg.asr_k)
+        self.cr = float(cfg.asr_cr)
+        self.ds_max = float(cfg.asr_ds_max)
+        self.hf = float(cfg.h_factor)
+        self.gs = float(cfg.asr_gamma_s)
+        self.gm = float(cfg.asr_gamma_m)
+        self.lam = float(cfg.asr_lambda)
+        self.rho_l = 1.0
+        self.rho_g = float(cfg.rho_gas)
+        # reach of the widest pass (normals/curvature) and the drift allowed between calls
+        self.S = max(1.0, float(cfg.st_support)) * (1.0 + float(cfg.skin))
+        self.margin = 0.5 * self.K * self.ds0 + self.ds0
+        # scan scale that finds every j with r < 2 S h_j + margin (h_j >= the finest h)
+        self.tight = self.S + self.margin / (2.0 * self.hf * self.ds0)
+        cap = state.capacity
+        self.iface = ti.Vector.field(2, float, cap)
+        self.n_iface = ti.field(ti.i32, ())
+        self.partner = ti.field(ti.i32, cap)
+        self.sep = ti.Vector.field(2, float, cap)
+        self.counts = ti.field(ti.i32, 4)  # splits wanted, splits done, merges, live records
+        self.ke_loss = ti.field(float, ())
+
+    # ---- eq. 19-20 in kernels -----------------------------------------------------------
+    @ti.func
+    def band_spacing(self, d):
+        """Eq. (19): dS_k = C_r^k dS_0, k = floor(log_Cr(1 + d (C_r - 1)/(K dS_0))), capped."""
+        x = 1.0 + ti.max(d, 0.0) * (self.cr - 1.0) / (self.K * self.ds0)
+        k = ti.floor(ti.log(x) / ti.log(self.cr))
+        return ti.min(self.ds0 * ti.pow(self.cr, k), self.ds_max)
+
+    @ti.func
+    def ramp_h(self, d):
+        return self.hf * ti.min(self.ds0 + ti.max(d, 0.0) * (self.cr - 1.0) / self.K,
+                                self.ds_max)
+
+    # ---- 1-2: interface list and distance ------------------------------------------------
+    @ti.kernel
+    def _interface_list(self):
+        P = ti.static(self.state.P)
+        self.n_iface[None] = 0
+        for i in range(self.state.n_active[None]):
+            if P[i].phase == LIQUID and self.grid.other_phase_near(i, 1.0):
+                k = ti.atomic_add(self.n_iface[None], 1)
+                self.iface[k] = P[i].x
+
+    @ti.kernel
+    def _distance_and_bands(self):
+        """aux = distance to the interface (0 for liquid); h, mr and a first reach bound."""
+        P = ti.static(self.state.P)
+        big = 1e30
+        g = (self.cr - 1.0) / self.K * self.hf  # dh/dd on the ramp
+        for i in range(self.state.n_active[None]):
+            d = 0.0
+            if P[i].phase == GAS:
+                d2 = big
+                for k in range(self.n_iface[None]):
+                    s = min_image(P[i].x - self.iface[k], self.grid.box)
+                    d2 = ti.min(d2, s.dot(s))
+                d = ti.sqrt(d2)
+                ds = self.band_spacing(d)
+                P[i].mr = self.rho_g * ds * ds
+                P[i].h = self.ramp_h(d)
+            else:
+                P[i].mr = self.rho_l * self.ds0 * self.ds0
+                P[i].h = self.hf * self.ds0
+            P[i].aux = d
+            # h_j <= hf (dS_0 + G (d_i + margin + 2 S h_j)) for every j with r < 2 S h_j
+            hb = self.hf * self.ds0 + g * (d + self.margin)
+            P[i].hr = ti.min(hb / (1.0 - 2.0 * self.S * g), self.hf * self.ds_max)
+
+    @ti.func
+    def _t_reach(self, i, j, d, r, ret: ti.template()):
+        if r < 2.0 * self.S * self.state.P[j].h + self.margin:
+            ret = ti.max(ret, self.state.P[j].h)
+
+    @ti.kernel
+    def _tighten_reach(self):
+        """hr_i = the largest h_j within 2 S h_j + margin of i (found with the first bound)."""
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            hm = P[i].h
+            self.grid.for_each_within(i, ti.static(self.tight), self._t_reach, hm)
+            self.sep[i][0] = hm
+        for i in range(self.state.n_active[None]):
+            P[i].hr = self.sep[i][0]
+
+    # ---- 3: classification -------------------------------------------------------------
+    @ti.kernel
+    def _classify(self):
+        P = ti.static(self.state.P)
+        self.counts[0] = 0
+        for i in range(self.state.n_active[None]):
+            P[i].flag = NONE
+            if P[i].phase == GAS:
+                ratio = P[i].m / P[i].mr
+                if ratio > self.gs:
+                    P[i].flag = SPLIT
+                    ti.atomic_add(self.counts[0], 1)
+                elif ratio < self.gm:
+                    P[i].flag = MERGE
+
+    @ti.func
+    def _t_nearest(self, i, j, d, r, ret: ti.template()):
+        """ret = (r, j, d_x, d_y) of the nearest eligible neighbour: same phase; for a merge
+        candidate, another merge candidate."""
+        P = ti.static(self.state.P)
+        if j != i and P[j].phase == P[i].phase and r < ret[0]:
+            if P[i].flag != MERGE or P[j].flag == MERGE:
+                ret = ti.Vector([r, ti.cast(j, float), d[0], d[1]])
+
+    @ti.kernel
+    def _propose(self):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            self.partner[i] = -1
+            if P[i].flag == SPLIT or P[i].flag == MERGE:
+                best = ti.Vector([1e30, -1.0, 0.0, 0.0])
+                self.grid.for_each(i, self._t_nearest, best)
+                self.partner[i] = ti.cast(best[1], ti.i32)
+                self.sep[i] = ti.Vector([best[2], best[3]])
+
+    # ---- 4: merge (eqs. 23-24) -----------------------------------------------------------
+    @ti.kernel
+    def _merge(self):
+        P = ti.static(self.state.P)
+        self.counts[2] = 0
+        for i in range(self.state.n_active[None]):
+            j = self.partner[i]
+            if P[i].flag == MERGE and j > i:
+                if self.partner[j] == i and (P[i].m + P[j].m) / P[i].mr < self.gs:
+                    mi, mj = P[i].m, P[j].m
+                    m = mi + mj
+                    dx = min_image(P[j].x - P[i].x, self.grid.box)
+                    vol = mi / P[i].rho + mj / P[j].rho
+                    du = P[i].u - P[j].u
+                    self.ke_loss[None] += 0.5 * mi * mj / m * du.dot(du)
+                    P[i].x = P[i].x + mj / m * dx  # eq. (24): centre of mass
+                    P[i].u = (mi * P[i].u + mj * P[j].u) / m  # momentum conserved
+                    P[i].drho = (mi * P[i].drho + mj * P[j].drho) / m
+                    P[i].m = m  # eq. (23)
+                    P[i].rho = m / vol  # volume conserved
+                    P[i].flag = DONE
+                    P[j].flag = DEAD
+                    ti.atomic_add(self.counts[2], 1)
+
+    # ---- 5: split (eqs. 21-22) -----------------------------------------------------------
+    @ti.kernel
+    def _split(self):
+        P = ti.static(self.state.P)
+        n = self.state.n_active[None]
+        cap = self.state.capacity
+        self.counts[1] = 0
+        for i in range(n):
+            if P[i].flag == SPLIT:
+                k = ti.atomic_add(self.counts[1], 1)
+                slot = n + k
+                if slot < cap:
+                    s = self.sep[i]
+                    e = ti.Vector([1.0, 0.0])
+                    if s.norm() > 0.0:
+                        e = ti.Vector([-s[1], s[0]]) / s.norm()  # perpendicular to r_iq
+                    ds = ti.sqrt(P[i].m / P[i].rho)
+                    off = 0.5 * self.lam * ds * e  # eq. (22)
+                    P[i].m *= 0.5  # eq. (21)
+                    P[i].flag = DONE
+                    P[slot] = P[i]
+                    P[slot].x = P[i].x - off
+                    P[slot].pid = self.state.next_pid[None] + k
+                    P[i].x += off
+                else:
+                    self.state.overflow[None] = 1
+        done = ti.min(self.counts[1], cap - n)
+        self.state.n_active[None] = n + done
+        self.state.next_pid[None] += done
+
+    # ---- 6: compaction -------------------------------------------------------------------
+    @ti.kernel
+    def _compact(self):
+        P = ti.static(self.state.P)
+        S = ti.static(self.state.scratch)
+        self.counts[3] = 0
+        for i in range(self.state.n_active[None]):
+            if P[i].flag != DEAD:
+                k = ti.atomic_add(self.counts[3], 1)
+                S[k] = P[i]
+        self.state.n_active[None] = self.counts[3]
+        for k in range(self.state.n_active[None]):
+            P[k] = S[k]
+            P[k].flag = NONE
+
+    # ---- host driver ---------------------------------------------------------------------
+    def resolve(self) -> None:
+        """Steps 1-3 without events: distances, bands, h, m_r and the search reach bound."""
+        self.grid.rebuild()
+        self._interface_list()
+        self._distance_and_bands()
+        self._tighten_reach()
+
+    def adapt(self) -> dict[str, int] | None:
+        """One adaptation call. Returns the event counts, or None (nothing done) when the
+        splits would not fit in the pool: the caller grows it and calls again."""
+        self.resolve()
+        self._classify()
+        wanted = int(self.counts[0])
+        if self.state.n + wanted > self.state.capacity:
+            self.need = self.state.n + wanted
+            return None
+        self._propose()
+        self._merge()
+        self._split()
+        self._compact()
+        c = self.counts.to_numpy()
+        self.resolve()  # new particles get their h, m_r and reach at once
+        return dict(split=int(c[1]), merge=int(c[2]), n=int(c[3]))
+
+    # ---- initial relaxation of the gas layout ----------------------------------------------
+    @ti.func
+    def _t_shift(self, i, j, d, r, ret: ti.template()):
+        if r > 0.0:
+            P = ti.static(self.state.P)
+            ret += shift.shift_pair(P[j].m / P[j].rho0,
+                                    dw_bar(r, P[i].h, P[j].h) / r * d)
+
+    @ti.kernel
+    def _relax_step(self, coeff: float):
+        P = ti.static(self.state.P)
+        for i in range(self.state.n_active[None]):
+            s = ti.Vector([0.0, 0.0])
+            if P[i].phase == GAS:
+                self.grid.for_each(i, self._t_shift, s)
+            P[i].dr = -coeff * P[i].h * P[i].h * s
+        for i in range(self.state.n_active[None]):
+            step = P[i].dr
+            lim = 0.1 * P[i].h  # keep each move small against the spacing
+            if step.norm() > lim:
+                step *= lim / step.norm()
+            P[i].x += step
+
+    def relax(self, iterations: int, coeff: float = 0.2) -> None:
+        """Even out a freshly generated gas layout with the liquid frozen: position shifts only
+        (no physics), with adaptation every few iterations."""
+        for k in range(iterations):
+            if k % 10 == 0:
+                self.adapt()
+            self.grid.rebuild()
+            self._relax_step(coeff)
+        self.adapt()
