@@ -7,9 +7,9 @@ One call of :meth:`Adapter.adapt` (every ``asr_interval`` outer steps, on a fres
    compacted interface list; it replaces the paper's band-by-band propagation, same bands);
 3. band k_i and reference spacing dS_i = min(dS_0 C_r^k, dS_max) (eq. 19), reference mass
    m_r = rho_0 dS_i^2 (eq. 20); the liquid keeps dS_0 (paper Fig. 3). The smoothing length is a
-   field of the distance, h = h_factor (dS_0 + d (C_r - 1)/K): the continuous interpolation of
-   eq. 19 through each band's inner edge, so neighbours' h differ by a few per cent and the
-   search reach bound hr stays local;
+   field of the distance (:meth:`Adapter.ramp_h`, a continuous interpolation of eq. 19), so
+   neighbours' h differ by a few per cent and the search reach bound hr stays local; the density
+   re-initialisation divides by the lattice sum at each particle's own h/sqrt(V);
 4. merge (eqs. 23-24) of mutual nearest pairs of light gas particles (m/m_r < gamma_m), at the
    centre of mass with the summed mass, momentum and volume;
 5. split (eqs. 21-22) of heavy gas particles (m/m_r > gamma_s) into two daughters at
@@ -33,21 +33,26 @@ from .state import GAS, LIQUID, ParticleState
 NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag``
 
 
+def fine_offset(cfg: Config) -> float:
+    """How far eq. 19's bands are pushed out so that band 0 is asr_fine spacings wide [D]."""
+    return (cfg.asr_fine - cfg.asr_k) * cfg.dx
+
+
+def band_index(cfg: Config, d: float) -> int:
+    """Eq. (19) on the host: band k of a gas particle at distance d from the liquid."""
+    x = max(d - fine_offset(cfg), 0.0) * (cfg.asr_cr - 1.0) / (cfg.asr_k * cfg.dx)
+    return max(0, math.floor(math.log1p(x) / math.log(cfg.asr_cr) + 1e-12))
+
+
 def band_spacing(cfg: Config, d: float) -> float:
-    """Eq. (19) on the host: reference spacing of a gas particle at distance d [D]."""
-    ds0, K, cr = cfg.dx, cfg.asr_k, cfg.asr_cr
-    k = max(0, math.floor(math.log(1.0 + max(d, 0.0) * (cr - 1.0) / (K * ds0)) / math.log(cr)))
-    return min(ds0 * cr**k, cfg.asr_ds_max)
+    """Reference spacing dS_k = C_r^k dS_0 at distance d, capped at asr_ds_max [D]."""
+    return min(cfg.dx * cfg.asr_cr ** band_index(cfg, d), cfg.asr_ds_max)
 
 
 def band_edge(cfg: Config, k: int) -> float:
-    """Outer edge B_k = K dS_0 (C_r^(k+1) - 1)/(C_r - 1) of band k [D]."""
-    return cfg.asr_k * cfg.dx * (cfg.asr_cr ** (k + 1) - 1.0) / (cfg.asr_cr - 1.0)
-
-
-def ramp_spacing(cfg: Config, d: float) -> float:
-    """The smoothing-length spacing dS_0 + d (C_r - 1)/K, capped at dS_max [D]."""
-    return min(cfg.dx + max(d, 0.0) * (cfg.asr_cr - 1.0) / cfg.asr_k, cfg.asr_ds_max)
+    """Outer edge of band k: B_k = K dS_0 (C_r^(k+1) - 1)/(C_r - 1), plus the offset [D]."""
+    return (cfg.asr_k * cfg.dx * (cfg.asr_cr ** (k + 1) - 1.0) / (cfg.asr_cr - 1.0)
+            + fine_offset(cfg))
 
 
 @ti.data_oriented
@@ -60,17 +65,19 @@ class Adapter:
         self.K = float(cfg.asr_k)
         self.cr = float(cfg.asr_cr)
         self.ds_max = float(cfg.asr_ds_max)
+        self.offset = float(fine_offset(cfg))
         self.hf = float(cfg.h_factor)
         self.gs = float(cfg.asr_gamma_s)
         self.gm = float(cfg.asr_gamma_m)
         self.lam = float(cfg.asr_lambda)
         self.rho_l = 1.0
         self.rho_g = float(cfg.rho_gas)
-        # reach of the widest pass (normals/curvature) and the drift allowed between calls
-        self.S = max(1.0, float(cfg.st_support)) * (1.0 + float(cfg.skin))
-        self.margin = 0.5 * self.K * self.ds0 + self.ds0
-        # scan scale that finds every j with r < 2 S h_j + margin (h_j >= the finest h)
-        self.tight = self.S + self.margin / (2.0 * self.hf * self.ds0)
+        # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
+        # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
+        # h only at the interface, where h is uniform, and the kernel tail they could miss there
+        # is below 1e-3 of W(0))
+        self.S = 1.0 + float(cfg.skin)
+        self.tight = self.S
         cap = state.capacity
         self.iface = ti.Vector.field(2, float, cap)
         self.n_iface = ti.field(ti.i32, ())
@@ -82,15 +89,19 @@ class Adapter:
     # ---- eq. 19-20 in kernels -----------------------------------------------------------
     @ti.func
     def band_spacing(self, d):
-        """Eq. (19): dS_k = C_r^k dS_0, k = floor(log_Cr(1 + d (C_r - 1)/(K dS_0))), capped."""
-        x = 1.0 + ti.max(d, 0.0) * (self.cr - 1.0) / (self.K * self.ds0)
+        """Eq. (19): dS_k = C_r^k dS_0, k = floor(log_Cr(1 + d' (C_r - 1)/(K dS_0))), capped;
+        d' = d - offset, so that band 0 is asr_fine spacings wide."""
+        x = 1.0 + ti.max(d - self.offset, 0.0) * (self.cr - 1.0) / (self.K * self.ds0)
         k = ti.floor(ti.log(x) / ti.log(self.cr))
         return ti.min(self.ds0 * ti.pow(self.cr, k), self.ds_max)
 
     @ti.func
     def ramp_h(self, d):
-        return self.hf * ti.min(self.ds0 + ti.max(d, 0.0) * (self.cr - 1.0) / self.K,
-                                self.ds_max)
+        """h = h_factor max(dS_0, s(d)/sqrt(C_r)), s(d) = dS_0 + d' (C_r - 1)/K: the continuous
+        interpolation of eq. 19 (s = dS_k at the inner edge of band k), taken through each band's
+        geometric middle, so h/dS stays within h_factor C_r^(+-1/2)."""
+        s = (self.ds0 + ti.max(d - self.offset, 0.0) * (self.cr - 1.0) / self.K) / ti.sqrt(self.cr)
+        return self.hf * ti.min(ti.max(s, self.ds0), self.ds_max)
 
     # ---- 1-2: interface list and distance ------------------------------------------------
     @ti.kernel
@@ -107,7 +118,7 @@ class Adapter:
         """aux = distance to the interface (0 for liquid); h, mr and a first reach bound."""
         P = ti.static(self.state.P)
         big = 1e30
-        g = (self.cr - 1.0) / self.K * self.hf  # dh/dd on the ramp
+        g = (self.cr - 1.0) / self.K * self.hf / ti.sqrt(self.cr)  # dh/dd on the ramp
         for i in range(self.state.n_active[None]):
             d = 0.0
             if P[i].phase == GAS:
@@ -123,18 +134,18 @@ class Adapter:
                 P[i].mr = self.rho_l * self.ds0 * self.ds0
                 P[i].h = self.hf * self.ds0
             P[i].aux = d
-            # h_j <= hf (dS_0 + G (d_i + margin + 2 S h_j)) for every j with r < 2 S h_j
-            hb = self.hf * self.ds0 + g * (d + self.margin)
+            # h_j <= hf dS_0 + g (d_i + 2 S h_j) for every j with r < 2 S h_j (d 1-Lipschitz)
+            hb = self.hf * self.ds0 + g * d
             P[i].hr = ti.min(hb / (1.0 - 2.0 * self.S * g), self.hf * self.ds_max)
 
     @ti.func
     def _t_reach(self, i, j, d, r, ret: ti.template()):
-        if r < 2.0 * self.S * self.state.P[j].h + self.margin:
+        if r < 2.0 * self.S * self.state.P[j].h:
             ret = ti.max(ret, self.state.P[j].h)
 
     @ti.kernel
     def _tighten_reach(self):
-        """hr_i = the largest h_j within 2 S h_j + margin of i (found with the first bound)."""
+        """hr_i = the largest h_j within 2 S h_j of i (found with the first bound)."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             hm = P[i].h

@@ -35,3 +35,33 @@ def square_droplet(n_target: int, steps: int = 200, **overrides) -> dict:
     k = sim.acoustic_steps - a0
     return dict(n=sim.n, resolution=res, steps=k, outer_steps=sim.step, wall_s=wall,
                 particle_steps_per_s=sim.n * k / wall)
+
+
+def two_drop_box(asr: bool, outer_steps: int, resolution: int = 40,
+                 box: tuple[float, float] = (30.0, 20.0), **overrides) -> dict:
+    """Wall time per unit simulated time of the paper's two-drop box (30 D x 20 D, We 30).
+
+    The same finest spacing with ASR on and off; the first steps (kernel compilation, the
+    initial relaxation) are not timed. ``asr_share`` is the part of the timed wall time spent
+    in adaptation calls.
+    """
+    base = dict(case="collision", we=30.0, box=box, resolution=resolution, asr=asr)
+    base.update(overrides)
+    cfg = config.make(**base)
+    t_setup = time.perf_counter()
+    sim = Simulation(cfg)
+    sim.advance(1e9, max_steps=2)
+    setup = time.perf_counter() - t_setup
+    t0, a0, s0 = sim.t, sim.asr_totals["wall_s"], sim.particle_steps
+    w0 = time.perf_counter()
+    sim.advance(1e9, max_steps=outer_steps)
+    import taichi as ti
+
+    ti.sync()
+    wall = time.perf_counter() - w0
+    sim_time = sim.t - t0
+    asr_wall = sim.asr_totals["wall_s"] - a0
+    return dict(asr=asr, n=sim.n, outer_steps=outer_steps, simulated_time=sim_time, wall_s=wall,
+                wall_per_unit_time=wall / sim_time, asr_share=asr_wall / wall,
+                particle_steps_per_s=(sim.particle_steps - s0) / wall, setup_s=setup,
+                asr_events=sim.asr_totals.copy())

@@ -73,10 +73,16 @@ def build_parser() -> argparse.ArgumentParser:
     _config_args(v)
     _runtime_args(v)
 
-    b = sub.add_parser("bench", help="particle-steps/s of the full step (square droplet)")
+    b = sub.add_parser("bench", help="particle-steps/s of the full step (square droplet), or "
+                       "the ASR speed-up (two-drop box)")
+    b.add_argument("--case", default="square", choices=("square", "asr"),
+                   help="square: particle-steps/s at --sizes; asr: wall time per unit simulated "
+                   "time of the 30 D x 20 D two-drop box at D/40, ASR on against off")
     b.add_argument("--sizes", default="20000,50000,100000",
                    help="comma-separated particle counts; default 20000,50000,100000")
-    b.add_argument("--steps", type=int, default=200, help="timed acoustic steps per size")
+    b.add_argument("--steps", type=int, default=None, help="timed acoustic steps per size "
+                   "(square; default 200) or outer steps with ASR on (asr; default 40; ASR off "
+                   "runs a tenth, at least 2)")
     b.add_argument("--reference", default=None,
                    help="path of the reference probe script (../shared/bench/ti_probe.py)")
     b.add_argument("--pysph", default=None, metavar="PYTHON",

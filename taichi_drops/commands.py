@@ -165,8 +165,11 @@ def _print_table(results) -> None:
 
 # ---------------------------------------------------------------------------------------------
 def bench(args: argparse.Namespace) -> int:
+    if args.case == "asr":
+        return _bench_asr(args)
     from .bench import square_droplet
 
+    args.steps = 200 if args.steps is None else args.steps
     try:
         sizes = [int(s) for s in args.sizes.split(",") if s.strip()]
     except ValueError:
@@ -208,6 +211,35 @@ def bench(args: argparse.Namespace) -> int:
     res = dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, rows=rows, probe=ref)
     if args.json:
         _write_json(Path(args.json), res)
+    return 0
+
+
+def _bench_asr(args: argparse.Namespace) -> int:
+    from .bench import two_drop_box
+
+    steps = 40 if args.steps is None else args.steps
+    if steps < 2:
+        raise ConfigError(f"steps: must be >= 2 for --case asr, got {steps}")
+    over = _overrides(args)
+    over.pop("asr", None)
+    if over:
+        config_mod.make(**over)
+    rt = _init(args)
+    on = two_drop_box(True, steps, **over)
+    off = two_drop_box(False, max(2, steps // 10), **over)
+    print(f"{'ASR':>4} {'particles':>10} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
+          f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
+    for row in (on, off):
+        print(f"{'on' if row['asr'] else 'off':>4} {row['n']:>10} {row['outer_steps']:>12} "
+              f"{row['simulated_time']:>10.4g} {row['wall_s']:>8.2f} "
+              f"{row['wall_per_unit_time']:>15.4g} {row['asr_share']:>10.2%} "
+              f"{row['particle_steps_per_s']:>17.4g}")
+    speedup = off["wall_per_unit_time"] / on["wall_per_unit_time"]
+    print(f"speed-up (wall time per unit simulated time, off / on): {speedup:.1f}x; "
+          f"particles {off['n']} / {on['n']} = {off['n'] / on['n']:.1f}x")
+    if args.json:
+        _write_json(Path(args.json), dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, on=on,
+                                          off=off, speedup=speedup))
     return 0
 
 

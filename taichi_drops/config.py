@@ -91,6 +91,8 @@ class Config:
     asr: bool = _f(False, "adaptive resolution in the gas (on/off; off: uniform reference)")
     asr_k: float = _f(4.0, "band width K: band k is K spacings of its own size wide (eq. 19)",
                       3.0, 50.0)
+    asr_fine: float = _f(8.0, "width of the finest gas layer round the liquid, in finest spacings"
+                         " (>= asr_k; eq. 19's bands start beyond it)", 0.0, 100.0)
     asr_cr: float = _f(1.2, "spacing ratio C_r of neighbouring bands (eq. 19)", 1.0, 2.0,
                        lo_open=True)
     asr_ds_max: float = _f(0.25, "coarsest gas spacing (cap on the bands) [D]", 0.0, 2.0,
@@ -158,6 +160,9 @@ def _check(cfg: Config) -> None:
         if cfg.asr_gamma_s <= 2.0 * cfg.asr_gamma_m:
             raise ConfigError(f"asr_gamma_s: must exceed 2 asr_gamma_m = {2 * cfg.asr_gamma_m:g}"
                               f" (else daughters merge again at once), got {cfg.asr_gamma_s:g}")
+        if cfg.asr_fine < cfg.asr_k:
+            raise ConfigError(f"asr_fine: must be at least asr_k = {cfg.asr_k:g} (band 0 of eq. 19"
+                              f" is K spacings wide), got {cfg.asr_fine:g}")
         if cfg.asr_ds_max < cfg.dx:
             raise ConfigError(f"asr_ds_max: must be at least the finest spacing {cfg.dx:g} D, "
                               f"got {cfg.asr_ds_max:g}")

@@ -83,8 +83,11 @@ def gas_bands(cfg: Config, fine_gas: np.ndarray) -> tuple[np.ndarray, np.ndarray
     L = lattice_box(cfg)
     ds0, K, cr = cfg.dx, cfg.asr_k, cfg.asr_cr
 
+    off = (cfg.asr_fine - K) * ds0  # band 0 is asr_fine spacings wide (asr.fine_offset)
+
     def band(d: np.ndarray) -> np.ndarray:
-        return np.floor(np.log1p(d * (cr - 1.0) / (K * ds0)) / np.log(cr) + 1e-12).astype(int)
+        x = np.maximum(d - off, 0.0) * (cr - 1.0) / (K * ds0)
+        return np.floor(np.log1p(x) / np.log(cr) + 1e-12).astype(int)
 
     k_cap = max(0, math.ceil(math.log(cfg.asr_ds_max / ds0) / math.log(cr) - 1e-9))
     d0 = liquid_distance(cfg, fine_gas)

@@ -21,7 +21,7 @@ def _translating(resolution: int, box: tuple[float, float], **overrides) -> conf
                        **overrides)
 
 
-def conservation(resolution: int = 20, t_end: float = 2.0, min_events: int = 1000,
+def conservation(resolution: int = 20, t_end: float = 3.0, min_events: int = 1000,
                  **overrides) -> list[Result]:
     """A drop crossing adapting gas: mass per phase and momentum through every ASR call."""
     cfg = _translating(resolution, overrides.pop("box", (4.0, 3.0)),

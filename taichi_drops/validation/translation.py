@@ -32,12 +32,35 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
     lab = FragmentLabeler(sim.state, sim.solver.grid)
     a0, _ = main_area(sim, lab, box)
     area_exact = np.pi * 0.25
-    sim.advance(t_end)
+    spike = 0.0
+    for ts in np.arange(0.25, t_end + 1e-9, 0.25):
+        sim.advance(ts)
+        spike = max(spike, gas_pressure_spike(sim.snapshot(("x", "p", "phase")), box, 3 * cfg.h))
     a1, nfrag = main_area(sim, lab, box)
     s = sim.snapshot(("u", "m", "phase"))
     liq = s["phase"] == LIQUID
     u_drop = float((s["m"][liq] * s["u"][liq, 0]).sum() / s["m"][liq].sum())
-    extra = dict(area_initial=a0, area_exact=area_exact, fragments=nfrag, drop_speed=u_drop,
+    extra = dict(gas_pressure_spike=spike, area_initial=a0, area_exact=area_exact, fragments=nfrag, drop_speed=u_drop,
                  n=sim.n, wall=sim.wall, particle_steps_per_s=sim.particle_steps_per_s)
-    return [Result("translation", f"main-drop area after t={t_end:g} / initial (N={resolution})",
-                   a1 / a0, 1.0, 0.02, extra=extra)]
+    asr = " ASR" if cfg.asr else ""
+    return [Result("translation", f"main-drop area after t={t_end:g} / initial (N={resolution}"
+                   f"{asr})", a1 / a0, 1.0, 0.02, extra=extra),
+            Result("translation", f"gas pressure spike max|p - median| / rho_L U^2 beyond 3h from "
+                   f"the liquid (N={resolution}{asr})", spike, 0.0, 0.05, extra=extra)]
+
+
+def gas_pressure_spike(snap: dict[str, np.ndarray], box, clearance: float) -> float:
+    """max |p - median p| over gas particles farther than ``clearance`` from every liquid
+    particle (refinement fronts live there), in units rho_L U^2."""
+    L = np.asarray(box)
+    gas = snap["phase"] != LIQUID
+    xl = snap["x"][~gas]
+    xg, pg = snap["x"][gas], snap["p"][gas]
+    far = np.ones(len(xg), bool)
+    for k in range(0, len(xg), 2000):
+        rel = xg[k:k + 2000, None, :] - xl[None]
+        rel -= L * np.round(rel / L)
+        far[k:k + 2000] = (rel**2).sum(-1).min(1) > clearance**2
+    if not far.any():
+        return 0.0
+    return float(np.abs(pg[far] - np.median(pg[far])).max())
