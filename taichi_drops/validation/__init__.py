@@ -74,4 +74,5 @@ def registry() -> dict[str, Callable[..., list[Result]]]:
         "asr-conservation": asr_checks.conservation,
         "asr-bands": asr_checks.bands,
         "asr-count": asr_checks.count,
+        "asr-physics": asr_checks.physics,
     }

@@ -3,6 +3,7 @@ the solver's analytic cases with ASR on against ASR off."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -57,13 +58,18 @@ def _fp() -> int:
     return runtime.current().fp
 
 
-def bands(resolution: int = 20, t_end: float = 1.0, plot: str | None = "asr-bands.png",
+def bands(resolution: int = 20, t_end: float = 1.0,
+          plot: str | None = "validation-results/asr-bands.png",
           **overrides) -> list[Result]:
-    """Measured spacing sqrt(m/rho0) of gas particles against distance: eq. 19 within a band."""
+    """Band labelling and particle sizes against distance to the liquid, after a drop has
+    crossed the gas for ``t_end``: (a) the reference spacing each particle was given,
+    sqrt(m_r/rho0), against eq. 19 at an independently measured distance (numpy, nearest liquid
+    particle): within one band; (b) the particle's own size sqrt(m/rho0): its mass ratio to
+    eq. 19's reference mass inside the split/merge window [gamma_m, gamma_s]."""
     cfg = _translating(resolution, overrides.pop("box", (4.0, 3.0)), **overrides)
     sim = Simulation(cfg)
     sim.advance(t_end)
-    s = sim.snapshot(("x", "m", "rho0", "phase"))
+    s = sim.snapshot(("x", "m", "mr", "rho0", "phase"))
     L = np.array(lattice_box(cfg))
     gas, liq = s["phase"] == GAS, s["phase"] == LIQUID
     xl = s["x"][liq]
@@ -72,36 +78,38 @@ def bands(resolution: int = 20, t_end: float = 1.0, plot: str | None = "asr-band
         rel = s["x"][gas][k0:k0 + 2000, None, :] - xl[None]
         rel -= L * np.round(rel / L)
         d[k0:k0 + 2000] = np.sqrt((rel**2).sum(-1).min(1))
-    ds = np.sqrt(s["m"][gas] / s["rho0"][gas])
-    ref = np.array([band_spacing(cfg, v) for v in d])
-    dev = np.log(ds / ref) / np.log(cfg.asr_cr)  # in bands
-    edges = np.linspace(0.0, d.max(), 25)
-    worst, bins = 0.0, []
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
-        sel = (d >= a) & (d < b)
-        if sel.sum() >= 5:
-            med = float(np.median(dev[sel]))
-            bins.append((0.5 * (a + b), med, int(sel.sum())))
-            worst = max(worst, abs(med))
-    frac = float(np.mean(np.abs(dev) <= 1.0))
+    rho0 = s["rho0"][gas]
+    ds = np.sqrt(s["m"][gas] / rho0)
+    ds_ref = np.sqrt(s["mr"][gas] / rho0)
+    eq19 = np.array([band_spacing(cfg, v) for v in d])
+    label_dev = np.abs(np.log(ds_ref / eq19) / np.log(cfg.asr_cr))  # in bands
+    frac_label = float(np.mean(label_dev <= 1.0 + 1e-9))
+    ratio = (ds / eq19) ** 2
+    inside = (ratio >= cfg.asr_gamma_m) & (ratio <= cfg.asr_gamma_s)
+    frac_mass = float(np.mean(inside))
     if plot:
-        _plot_bands(cfg, d, ds, Path(plot))
-    extra = dict(bins=bins, fraction_within_one_band=frac, n_gas=int(gas.sum()), t=sim.t,
-                 plot=plot or "")
-    return [Result("asr-bands", "worst median |log_Cr(spacing / eq. 19)| over distance bins "
-                   "(bands)", worst, 0.0, 1.0, extra=extra),
-            Result("asr-bands", "fraction of gas particles within one band of eq. 19", frac,
-                   1.0, 0.1, extra=extra)]
+        _plot_bands(cfg, d, ds, ds_ref, Path(plot))
+    extra = dict(n_gas=int(gas.sum()), t=sim.t, plot=plot or "", mass_ratio_min=float(ratio.min()),
+                 mass_ratio_max=float(ratio.max()), worst_label_bands=float(label_dev.max()),
+                 splits=sim.asr_totals["split"], merges=sim.asr_totals["merge"])
+    return [Result("asr-bands", "fraction of gas particles labelled within one band of eq. 19",
+                   frac_label, 1.0, 0.01, extra=extra),
+            Result("asr-bands", "fraction of gas particles with m / m_r(eq. 19) in "
+                   f"[{cfg.asr_gamma_m:g}, {cfg.asr_gamma_s:g}]", frac_mass, 1.0, 0.05,
+                   extra=extra)]
 
 
-def _plot_bands(cfg: config.Config, d: np.ndarray, ds: np.ndarray, path: Path) -> None:
+def _plot_bands(cfg: config.Config, d: np.ndarray, ds: np.ndarray, ds_ref: np.ndarray,
+                path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4))
-    ax.scatter(d, ds / cfg.dx, s=2, alpha=0.4, label="gas particles")
+    ax.scatter(d, ds / cfg.dx, s=2, alpha=0.4, label="particle size sqrt(m/rho0)")
+    ax.scatter(d, ds_ref / cfg.dx, s=1, alpha=0.4, c="tab:orange",
+               label="assigned reference spacing")
     dd = np.linspace(0.0, d.max(), 800)
     ax.plot(dd, [band_spacing(cfg, v) / cfg.dx for v in dd], "k-", lw=1.2,
             label="eq. 19 reference spacing")
@@ -133,3 +141,35 @@ def count(resolution: int = 40, t_end: float = 0.05, **overrides) -> list[Result
     ok = sim.n <= (target if target else uniform / 38.0)
     return [check("asr-count", f"total particle count (uniform lattice {uniform}; target "
                   f"<= {target or round(uniform / 38)})", ok, float(sim.n), **extra)]
+
+
+def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillation",
+                                                            "translation"),
+            quick: bool = False, **overrides) -> list[Result]:
+    """The solver's analytic cases with ASR on (each must pass), and the difference of every
+    measured figure from ASR off, which must stay below that figure's tolerance."""
+    from . import laplace, oscillation, translation
+
+    runs = {
+        "laplace": lambda **kw: laplace.run(sigma=0.1, resolution=resolution,
+                                            t_end=3.0 if quick else 6.0, **kw),
+        "oscillation": lambda **kw: oscillation.run(sigma=0.1, resolution=resolution,
+                                                    periods=1.6 if quick else 3.0,
+                                                    control=False, **kw),
+        "translation": lambda **kw: translation.run(resolution=resolution,
+                                                    t_end=1.5 if quick else 5.0, **kw),
+    }
+    overrides.pop("asr", None)
+    out = []
+    for name in cases:
+        on = runs[name](asr=True, **overrides)
+        off = runs[name](asr=False, **overrides)
+        out += on
+        for a, b in zip(on, off, strict=True):
+            if not math.isfinite(a.tolerance):
+                continue  # reported-only rows have no tolerance to compare against
+            tol = a.tolerance * abs(a.expected) if a.expected != 0 else a.tolerance
+            out.append(Result(f"asr-{name}", f"{a.quantity}: ASR on - off", a.measured - b.measured,
+                              0.0, tol, extra=dict(on=a.measured, off=b.measured,
+                                                   n_on=a.extra.get("n"), n_off=b.extra.get("n"))))
+    return out

@@ -40,8 +40,9 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
     s = sim.snapshot(("u", "m", "phase"))
     liq = s["phase"] == LIQUID
     u_drop = float((s["m"][liq] * s["u"][liq, 0]).sum() / s["m"][liq].sum())
-    extra = dict(gas_pressure_spike=spike, area_initial=a0, area_exact=area_exact, fragments=nfrag, drop_speed=u_drop,
-                 n=sim.n, wall=sim.wall, particle_steps_per_s=sim.particle_steps_per_s)
+    extra = dict(gas_pressure_spike=spike, area_initial=a0, area_exact=area_exact,
+                 fragments=nfrag, drop_speed=u_drop, n=sim.n, wall=sim.wall,
+                 particle_steps_per_s=sim.particle_steps_per_s)
     asr = " ASR" if cfg.asr else ""
     return [Result("translation", f"main-drop area after t={t_end:g} / initial (N={resolution}"
                    f"{asr})", a1 / a0, 1.0, 0.02, extra=extra),
