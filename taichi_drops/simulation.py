@@ -37,13 +37,13 @@ class Diagnostics:
 class Simulation:
     """One run of a configuration: particles, solver, clock and diagnostics."""
 
-    def __init__(self, cfg: Config, diag_interval: float = 0.05, capacity_factor: float = 1.25,
-                 relax_iterations: int = 60):
+    def __init__(self, cfg: Config, diag_interval: float = 0.05,
+                 capacity_factor: float | None = None, relax_iterations: int = 60):
         self.cfg = cfg
         arrays = initial.particles(cfg)
         n = len(arrays["x"])
-        if cfg.asr:
-            capacity_factor = max(capacity_factor, 1.5)
+        if capacity_factor is None:  # room for the gas refining round moving drops
+            capacity_factor = 1.5 if cfg.asr else 1.25
         self.state = ParticleState(max(n + 16, math.ceil(n * capacity_factor)))
         self.state.load(arrays)
         self.solver = Solver(cfg, self.state)

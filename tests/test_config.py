@@ -22,6 +22,10 @@ def test_defaults_are_water_air():
     (dict(delta=1.5), "delta"), (dict(resolution=3), "resolution"), (dict(t_end=-1), "t_end"),
     (dict(wee=3), "wee"), (dict(resolution="many"), "resolution"), (dict(box="1"), "box"),
     (dict(pressure="magic"), "pressure"), (dict(box=(0.3, 0.3)), "box"),
+    (dict(asr=True, asr_gamma_s=0.9), "asr_gamma_s"), (dict(asr="maybe"), "asr"),
+    (dict(asr=True, asr_gamma_s=1.1, asr_gamma_m=0.6), "asr_gamma_s"),
+    (dict(asr=True, asr_fine=3.0), "asr_fine"), (dict(asr=True, asr_ds_max=0.01), "asr_ds_max"),
+    (dict(asr=True, asr_ds_max=1.5), "asr_ds_max"),
 ])
 def test_bad_values_name_the_field(bad, field):
     with pytest.raises(ConfigError, match=f"^{field}:"):
@@ -55,6 +59,8 @@ def _cli(*args):
     (["--preset", "stretching", "--set", "sigmaa=1"], "unknown config key"),
     (["validate", "nothing"], "unknown validation case"),
     (["bench", "--sizes", "ten"], "sizes:"),
+    (["--preset", "stretching", "--asr", "sometimes"], "--asr"),
+    (["bench", "--case", "asr", "--set", "asr_k=1"], "asr_k:"),
 ])
 def test_cli_bad_input_one_line_status_2(args, needle, tmp_path):
     p = _cli(*args, "--out", str(tmp_path / "o")) if args[0] == "--preset" else _cli(*args)

@@ -40,8 +40,9 @@ def test_oscillation_fit_recovers_a_known_signal():
 
 @pytest.mark.slow
 def test_translating_drop_keeps_its_area():
-    (r,) = translation.run(resolution=20, t_end=5.0)
-    assert r.passed, (r.measured, r.extra)
+    area, spike = translation.run(resolution=20, t_end=5.0)
+    assert area.passed, (area.measured, area.extra)
+    assert spike.passed, (spike.measured, spike.extra)
 
 
 @pytest.mark.slow

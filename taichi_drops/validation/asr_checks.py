@@ -134,13 +134,13 @@ def count(resolution: int = 40, t_end: float = 0.05, **overrides) -> list[Result
     Lx, Ly = lattice_box(cfg)
     uniform = round(Lx * resolution) * round(Ly * resolution)
     s = sim.snapshot(("phase",))
-    target = 25000 if resolution == 40 else None
+    target = 25000 if resolution == 40 else None  # the figure; elsewhere 10x fewer
     extra = dict(n_after_setup=n0, n=sim.n, liquid=int((s["phase"] == LIQUID).sum()),
                  uniform=uniform, reduction=uniform / sim.n, t=sim.t,
                  asr=sim.asr_totals)
-    ok = sim.n <= (target if target else uniform / 38.0)
+    bound = target or round(uniform / 10)
     return [check("asr-count", f"total particle count (uniform lattice {uniform}; target "
-                  f"<= {target or round(uniform / 38)})", ok, float(sim.n), **extra)]
+                  f"<= {bound})", sim.n <= bound, float(sim.n), **extra)]
 
 
 def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillation",

@@ -1,0 +1,86 @@
+"""Adaptive resolution: conservation through split/merge, pool growth, eq. 19 bands, particle
+count, neighbour completeness with variable h, and the analytic cases with ASR on against off.
+
+Small versions of `taichi-drops validate asr-*`; each tolerance is the issue's.
+"""
+
+import numpy as np
+import pytest
+
+from taichi_drops import config
+from taichi_drops.initial import lattice_box
+from taichi_drops.simulation import Simulation
+from taichi_drops.validation import asr_checks
+from taichi_drops.validation.kernel_checks import _Counter
+
+
+def test_split_merge_conserve_mass_and_momentum():
+    rows = asr_checks.conservation(resolution=12, t_end=1.0, min_events=20, box=(3.0, 2.5))
+    for r in rows:
+        assert r.passed, (r.quantity, r.measured, r.extra)
+
+
+def test_pool_grows_when_splits_do_not_fit():
+    cfg = config.make(case="drop", box=(3.0, 2.5), resolution=12, we=10.0, asr=True)
+    sim = Simulation(cfg, capacity_factor=1.0, relax_iterations=0)
+    s = sim.snapshot()
+    gas = s["phase"] == 0
+    s["m"][gas] *= 2.5  # every gas particle now wants to split (m/m_r > 1.5)
+    s["rho"][gas] *= 2.5
+    sim.state.load(s)
+    cap0, n0 = sim.state.capacity, sim.n
+    res = sim.adapt()
+    assert sim.asr_totals["grown"] == 1 and sim.state.capacity > cap0
+    assert res["split"] >= gas.sum() and sim.n == n0 + res["split"] - res["merge"]
+    t = sim.snapshot()
+    assert len(np.unique(t["pid"])) == sim.n  # every record whole, ids unique
+    assert set(s["pid"][~gas]) <= set(t["pid"])  # no liquid particle lost
+    liq_old = {p: i for i, p in enumerate(s["pid"])}
+    tl = t["phase"] == 1
+    idx = [liq_old[p] for p in t["pid"][tl]]
+    assert np.array_equal(t["x"][tl], s["x"][idx]) and np.array_equal(t["u"][tl], s["u"][idx])
+    for phase in (0, 1):
+        m_old, m_new = s["m"][s["phase"] == phase].sum(), t["m"][t["phase"] == phase].sum()
+        assert abs(m_new - m_old) <= 1e-12 * m_old
+    assert np.allclose((t["m"][:, None] * t["u"]).sum(0), (s["m"][:, None] * s["u"]).sum(0),
+                       rtol=0, atol=1e-14)
+
+
+def test_bands_follow_eq19(tmp_path):
+    plot = tmp_path / "bands.png"
+    rows = asr_checks.bands(resolution=12, t_end=0.5, plot=str(plot), box=(3.0, 2.5))
+    for r in rows:
+        assert r.passed, (r.quantity, r.measured, r.extra)
+    assert plot.stat().st_size > 10_000
+
+
+def test_particle_count_two_drop_box():
+    # the paper's 30 D x 20 D box at D/40: at most 25,000 particles against 960,000 uniform
+    (r,) = asr_checks.count(resolution=40, t_end=0.01)
+    assert r.passed, (r.measured, r.extra)
+    assert r.extra["uniform"] == 960_000 and r.measured <= 25_000
+
+
+def test_neighbour_sets_complete_with_variable_h():
+    cfg = config.make(case="drop", box=(3.0, 2.5), resolution=12, we=10.0, asr=True,
+                      drop_velocity=(1.0, 0.0))
+    sim = Simulation(cfg)
+    L = np.array(lattice_box(cfg))
+    for t in (0.2, 0.45):
+        sim.advance(t)
+        sim.solver.grid.rebuild()
+        c = _Counter(sim.state, sim.solver.grid)
+        c.count()
+        s = sim.snapshot(("x", "h"))
+        d = s["x"][:, None, :] - s["x"][None, :, :]
+        d -= L * np.round(d / L)
+        hit = np.linalg.norm(d, axis=2) < 2 * np.maximum(s["h"][:, None], s["h"][None, :])
+        assert np.array_equal(c.cnt.to_numpy()[:sim.n], hit.sum(1))
+    assert s["h"].max() > 1.5 * s["h"].min()  # the check did see variable h
+
+
+@pytest.mark.slow
+def test_translation_with_asr_matches_uniform():
+    rows = asr_checks.physics(resolution=20, cases=("translation",), quick=True)
+    for r in rows:
+        assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)
