@@ -73,6 +73,9 @@ class Config:
     viscosity: str = _f("morris", "physical viscosity", choices=("morris", "none"))
     surface_tension: str = _f("csf", "surface tension: CSF (paper eq. 11/16)",
                               choices=("csf", "none"))
+    st_weight: str = _f("volume", "neighbour volume weight of the colour gradient and CSF sums: "
+                        "V_j, or Hu-Adams (V_i^2 + V_j^2)/(2 V_i) (equal at equal volumes)",
+                        choices=("volume", "hu-adams"))
     st_support: float = _f(1.5, "smoothing length of the normal and curvature passes, in units "
                            "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "

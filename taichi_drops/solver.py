@@ -46,6 +46,7 @@ class Solver:
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"
         self.smooth = bool(cfg.curvature_smoothing)
+        self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
@@ -106,7 +107,7 @@ class Solver:
         if P[i].phase != P[j].phase:
             g = surface_tension.colour_gradient_pair(
                 self.vol(i), Vj, ti.cast(P[i].phase, float), ti.cast(P[j].phase, float),
-                dw_bar(r, hi, hj) / r * d)
+                dw_bar(r, hi, hj) / r * d, self.hu_adams)
             ret[0] += g[0]
             ret[1] += g[1]
 
@@ -172,7 +173,7 @@ class Solver:
                 if P[i].phase != P[j].phase:
                     g = surface_tension.force_pair(
                         self.vol(i), self.vol(j), ti.cast(P[i].phase, float),
-                        ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad)
+                        ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad, self.hu_adams)
                     ret[0] += g[0]
                     ret[1] += g[1]
             if ti.static(self.visc_on):

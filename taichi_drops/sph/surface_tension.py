@@ -21,9 +21,25 @@ from .kernel import w_np
 
 
 @ti.func
-def colour_gradient_pair(Vi, Vj, ci, cj, grad):
-    """Pass 1 term: (1/V_i) * 1/2 (V_i^2 + V_j^2)(c_j - c_i) grad W_ij."""
-    return 0.5 * (Vi * Vi + Vj * Vj) * (cj - ci) / Vi * grad
+def pair_weight(Vi, Vj, hu_adams: ti.template()):
+    """Inter-particle volume weight of the colour-gradient and force sums.
+
+    hu-adams: (V_i^2 + V_j^2) / (2 V_i); volume: V_j. Equal at equal volumes. With adaptive
+    resolution the gas next to a drop mixes volumes (a particle keeps its mass until m/m_r
+    leaves [gamma_m, gamma_s]); the Hu-Adams weight then counts a heavy neighbour
+    quadratically, so the front of a moving drop, where heavier gas arrives, pulls harder than
+    its back (a net CSF drag). V_j samples the gradient whatever the mix of sizes.
+    """
+    out = Vj
+    if ti.static(hu_adams):
+        out = 0.5 * (Vi * Vi + Vj * Vj) / Vi
+    return out
+
+
+@ti.func
+def colour_gradient_pair(Vi, Vj, ci, cj, grad, hu_adams: ti.template()):
+    """Pass 1 term: weight_ij (c_j - c_i) grad W_ij."""
+    return pair_weight(Vi, Vj, hu_adams) * (cj - ci) * grad
 
 
 @ti.func
@@ -33,9 +49,10 @@ def curvature_terms(ni, nj, d, grad, Vj):
 
 
 @ti.func
-def force_pair(Vi, Vj, ci, cj, rhoi, rhoj, grad):
-    """Pass 3 term, times sigma kappa_i / V_i: (V_i^2 + V_j^2)(c_j - c_i)/(rho_i + rho_j) grad W."""
-    return (Vi * Vi + Vj * Vj) * (cj - ci) / (rhoi + rhoj) * grad
+def force_pair(Vi, Vj, ci, cj, rhoi, rhoj, grad, hu_adams: ti.template()):
+    """Pass 3 term, times sigma kappa_i / V_i: 2 V_i weight_ij (c_j - c_i)/(rho_i + rho_j) grad W
+    (hu-adams: (V_i^2 + V_j^2)(c_j - c_i)/(rho_i + rho_j) grad W)."""
+    return 2.0 * Vi * pair_weight(Vi, Vj, hu_adams) * (cj - ci) / (rhoi + rhoj) * grad
 
 
 def colour_to_distance_table(n: int = 257) -> np.ndarray:
