@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out or Path("runs") / name)
     rt = _init(args)
 
-    from .analysis.fragments import FragmentLabeler, fragments
+    from .analysis.fragments import fragments
     from .initial import lattice_box
     from .simulation import BlowUp, Simulation
 
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     except BlowUp as e:
         error = str(e)
     sim.solver.grid.rebuild()
-    FragmentLabeler(sim.state, sim.solver.grid).label()
+    sim.labeler().label()
     fr = fragments(sim.snapshot(), lattice_box(cfg))
     big = [f for f in fr if f.n >= 5]
     summary = dict(preset=name, t=sim.t, outer_steps=sim.step, acoustic_steps=sim.acoustic_steps,

@@ -65,8 +65,10 @@ class Config:
     dissipation: str = _f("riemann", "numerical dissipation: Riemann (SPHinXsys) or the "
                           "paper's Monaghan artificial viscosity (eqs. 17-18)",
                           choices=("riemann", "monaghan", "none"))
-    density: str = _f("reinit", "density: re-initialised by kernel sum every outer step "
-                      "(volume weighted) or continuity only", choices=("reinit", "continuity"))
+    density: str = _f("auto", "density: re-initialised by kernel sum every outer step (volume "
+                      "weighted), or continuity only; auto: reinit at uniform resolution, "
+                      "continuity with asr (measured in the ASR issue note)",
+                      choices=("auto", "reinit", "continuity"))
     density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
                                  "equation: all pairs (SPHinXsys), same-phase pairs, or none",
                                  choices=("all", "same-phase", "none"))

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import initial
+from .analysis.fragments import FragmentLabeler
 from .asr import Adapter
 from .config import Config
 from .solver import Solver
@@ -125,6 +126,13 @@ class Simulation:
         p = m[:, None] * u
         return [float(m[liq].sum()), float(m[~liq].sum()), float(p[:, 0].sum()),
                 float(p[:, 1].sum()), float(np.abs(p).sum()), float(len(m))]
+
+    def labeler(self) -> FragmentLabeler:
+        """The liquid-fragment labeler of the current pool (rebuilt after the pool grows)."""
+        lab = getattr(self, "_labeler", None)
+        if lab is None or lab.state is not self.state:
+            lab = self._labeler = FragmentLabeler(self.state, self.solver.grid)
+        return lab
 
     def grow(self, capacity: int) -> None:
         """Re-allocate the pool with room for ``capacity`` records, keeping every particle;

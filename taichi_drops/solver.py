@@ -41,7 +41,10 @@ class Solver:
         self.s0.from_numpy(s0.astype(self.s0.to_numpy().dtype))
         self.riemann_p = cfg.pressure == "riemann"
         self.diss = {"riemann": 1, "monaghan": 2, "none": 0}[cfg.dissipation]
-        self.reinit = cfg.density == "reinit"
+        # with ASR the kernel sum of the banded gas reflects the mix of particle sizes left by
+        # splits and merges; re-initialising turns it into pressure that the position shift keeps
+        # re-creating (a static drop's liquid max|u| 0.18 against 0.04 sqrt(sigma/rho R))
+        self.reinit = cfg.density == "reinit" or (cfg.density == "auto" and not cfg.asr)
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"

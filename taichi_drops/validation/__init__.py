@@ -74,5 +74,6 @@ def registry() -> dict[str, Callable[..., list[Result]]]:
         "asr-conservation": asr_checks.conservation,
         "asr-bands": asr_checks.bands,
         "asr-count": asr_checks.count,
+        "asr-static": asr_checks.static,
         "asr-physics": asr_checks.physics,
     }

@@ -173,3 +173,31 @@ def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillat
                               0.0, tol, extra=dict(on=a.measured, off=b.measured,
                                                    n_on=a.extra.get("n"), n_off=b.extra.get("n"))))
     return out
+
+
+def static(resolution: int = 20, t_end: float = 2.0, **overrides) -> list[Result]:
+    """A drop at rest in banded gas: the gas density stays within 3 % of its reference across
+    band transitions (METHOD §4.4: 1-3 %), and the layout is stable (few split/merge events)."""
+    cfg = config.make(case="drop", we=overrides.pop("we", 10.0), re=overrides.pop("re", 1000.0),
+                      box=overrides.pop("box", (3.0, 3.0)), resolution=resolution, asr=True,
+                      **overrides)
+    sim = Simulation(cfg)
+    sim.advance(t_end)
+    s = sim.snapshot(("x", "rho", "rho0", "phase", "h", "m", "u"))
+    L = np.array(lattice_box(cfg))
+    gas = s["phase"] == GAS
+    xl = s["x"][~gas]
+    rel = s["x"][gas][:, None, :] - xl[None]
+    rel -= L * np.round(rel / L)
+    far = np.sqrt((rel**2).sum(-1).min(1)) > 3 * cfg.h
+    dev = s["rho"][gas][far] / s["rho0"][gas][far] - 1.0
+    ratio = s["h"][gas] / np.sqrt(s["m"][gas] / s["rho0"][gas])
+    events = sim.asr_totals["split"] + sim.asr_totals["merge"]
+    extra = dict(rho_dev_min=float(dev.min()), rho_dev_max=float(dev.max()),
+                 rho_dev_rms=float(np.sqrt((dev**2).mean())), n=sim.n, events=events,
+                 h_over_sqrtV=[float(ratio.min()), float(ratio.max())],
+                 gas_u_max=float(np.linalg.norm(s["u"][gas], axis=1).max()))
+    return [Result("asr-static", "gas max|rho/rho0 - 1| beyond 3h from the liquid",
+                   float(np.abs(dev).max()), 0.0, 0.03, extra=extra),
+            Result("asr-static", "split + merge events / particles over the run (a static drop)",
+                   events / sim.n, 0.0, 0.05, extra=extra)]

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .. import config
-from ..analysis.fragments import FragmentLabeler, fragments
+from ..analysis.fragments import fragments
 from ..initial import lattice_box
 from ..simulation import BlowUp, Simulation
 from . import Result, check
@@ -27,7 +27,6 @@ def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float
     cfg = config.make(case="collision", we=we, x=0.0, resolution=resolution, box=box,
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
-    lab = FragmentLabeler(sim.state, sim.solver.grid)
     L = lattice_box(cfg)
     history, error = [], ""
     m_liq0 = sim.solver.totals_dict()["mass_liquid"]
@@ -38,7 +37,7 @@ def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float
             error = str(e)
             break
         sim.solver.grid.rebuild()
-        lab.label()
+        sim.labeler().label()
         fr = fragments(sim.snapshot(), L)
         debris = sum(f.mass for f in fr if f.n < DEBRIS)
         big = [f for f in fr if f.n >= DEBRIS]

@@ -8,17 +8,17 @@ from __future__ import annotations
 import numpy as np
 
 from .. import config
-from ..analysis.fragments import FragmentLabeler, fragments
+from ..analysis.fragments import fragments
 from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result
 
 
-def main_area(sim: Simulation, labeler: FragmentLabeler, box) -> tuple[float, int]:
+def main_area(sim: Simulation, box) -> tuple[float, int]:
     """Area of the largest liquid fragment and the number of fragments."""
     sim.solver.grid.rebuild()
-    labeler.label()
+    sim.labeler().label()
     frags = fragments(sim.snapshot(), box)
     return frags[0].area, len(frags)
 
@@ -29,14 +29,13 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
                       **overrides)
     sim = Simulation(cfg)
     box = lattice_box(cfg)
-    lab = FragmentLabeler(sim.state, sim.solver.grid)
-    a0, _ = main_area(sim, lab, box)
+    a0, _ = main_area(sim, box)
     area_exact = np.pi * 0.25
     spike = 0.0
     for ts in np.arange(0.25, t_end + 1e-9, 0.25):
         sim.advance(ts)
         spike = max(spike, gas_pressure_spike(sim.snapshot(("x", "p", "phase")), box, 3 * cfg.h))
-    a1, nfrag = main_area(sim, lab, box)
+    a1, nfrag = main_area(sim, box)
     s = sim.snapshot(("u", "m", "phase"))
     liq = s["phase"] == LIQUID
     u_drop = float((s["m"][liq] * s["u"][liq, 0]).sum() / s["m"][liq].sum())
