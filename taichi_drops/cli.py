@@ -81,8 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--sizes", default="20000,50000,100000",
                    help="comma-separated particle counts; default 20000,50000,100000")
     b.add_argument("--steps", type=int, default=None, help="timed acoustic steps per size "
-                   "(square; default 200) or outer steps with ASR on (asr; default 40; ASR off "
-                   "runs a tenth, at least 2)")
+                   "(square; default 200) or outer steps of each run (asr; default 20)")
     b.add_argument("--reference", default=None,
                    help="path of the reference probe script (../shared/bench/ti_probe.py)")
     b.add_argument("--pysph", default=None, metavar="PYTHON",

@@ -217,7 +217,7 @@ def bench(args: argparse.Namespace) -> int:
 def _bench_asr(args: argparse.Namespace) -> int:
     from .bench import two_drop_box
 
-    steps = 40 if args.steps is None else args.steps
+    steps = 20 if args.steps is None else args.steps
     if steps < 2:
         raise ConfigError(f"steps: must be >= 2 for --case asr, got {steps}")
     over = _overrides(args)
@@ -226,7 +226,7 @@ def _bench_asr(args: argparse.Namespace) -> int:
         config_mod.make(**over)
     rt = _init(args)
     on = two_drop_box(True, steps, **over)
-    off = two_drop_box(False, max(2, steps // 10), **over)
+    off = two_drop_box(False, steps, **over)  # the same outer steps: the same simulated window
     print(f"{'ASR':>4} {'particles':>10} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
           f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
     for row in (on, off):

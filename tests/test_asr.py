@@ -84,3 +84,17 @@ def test_translation_with_asr_matches_uniform():
     rows = asr_checks.physics(resolution=20, cases=("translation",), quick=True)
     for r in rows:
         assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)
+
+
+@pytest.mark.slow
+def test_static_drop_in_banded_gas():
+    rows = asr_checks.static(resolution=16, t_end=1.0, box=(3.0, 2.5))
+    for r in rows:
+        assert r.passed, (r.quantity, r.measured, r.extra)
+
+
+@pytest.mark.slow
+def test_laplace_with_asr_matches_uniform():
+    rows = asr_checks.physics(resolution=20, cases=("laplace",), quick=True)
+    for r in rows:
+        assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)

@@ -66,11 +66,13 @@ def conservation_results(sim: Simulation) -> list[Result]:
     mom = np.hypot(d.column("px") - d.column("px")[0], d.column("py") - d.column("py")[0])
     p_drop = math.pi * 0.25 * 0.5  # m_d U/2 with m_d = rho_L pi D^2/4, U = 1
     ml, mg = d.column("mass_liquid"), d.column("mass_gas")
+    # exact without ASR; each split or merge adds one rounding of a mass (issue: 1e-12 with ASR)
+    tol = 1e-12 if sim.cfg.asr else 1e-14
     return [
         Result("conservation", "liquid mass relative change (exact)", abs(ml[-1] - ml[0]) / ml[0],
-               0.0, 1e-14),
-        Result("conservation", "gas mass relative change (exact)", abs(mg[-1] - mg[0]) / mg[0],
-               0.0, 1e-14),
+               0.0, tol),
+        Result("conservation", "gas mass relative change (round-off)",
+               abs(mg[-1] - mg[0]) / mg[0], 0.0, tol),
         Result("conservation", "max momentum drift / (m_d U/2)", float(mom.max() / p_drop), 0.0,
                3e-2, goal=1e-3, extra=dict(t_end=sim.t)),
     ]
