@@ -14,6 +14,7 @@ from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import GAS, LIQUID
 from . import Result, check
+from .common import nearest_distance
 
 
 def _translating(resolution: int, box: tuple[float, float], **overrides) -> config.Config:
@@ -72,12 +73,7 @@ def bands(resolution: int = 20, t_end: float = 1.0,
     s = sim.snapshot(("x", "m", "mr", "rho0", "phase"))
     L = np.array(lattice_box(cfg))
     gas, liq = s["phase"] == GAS, s["phase"] == LIQUID
-    xl = s["x"][liq]
-    d = np.empty(gas.sum())
-    for k0 in range(0, len(d), 2000):  # distance to the nearest liquid particle
-        rel = s["x"][gas][k0:k0 + 2000, None, :] - xl[None]
-        rel -= L * np.round(rel / L)
-        d[k0:k0 + 2000] = np.sqrt((rel**2).sum(-1).min(1))
+    d = nearest_distance(s["x"][gas], s["x"][liq], L)  # to the nearest liquid particle
     rho0 = s["rho0"][gas]
     ds = np.sqrt(s["m"][gas] / rho0)
     ds_ref = np.sqrt(s["mr"][gas] / rho0)
@@ -186,10 +182,7 @@ def static(resolution: int = 20, t_end: float = 2.0, **overrides) -> list[Result
     s = sim.snapshot(("x", "rho", "rho0", "phase", "h", "m", "u"))
     L = np.array(lattice_box(cfg))
     gas = s["phase"] == GAS
-    xl = s["x"][~gas]
-    rel = s["x"][gas][:, None, :] - xl[None]
-    rel -= L * np.round(rel / L)
-    far = np.sqrt((rel**2).sum(-1).min(1)) > 3 * cfg.h
+    far = nearest_distance(s["x"][gas], s["x"][~gas], L) > 3 * cfg.h
     dev = s["rho"][gas][far] / s["rho0"][gas][far] - 1.0
     ratio = s["h"][gas] / np.sqrt(s["m"][gas] / s["rho0"][gas])
     events = sim.asr_totals["split"] + sim.asr_totals["merge"]

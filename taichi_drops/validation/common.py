@@ -44,3 +44,14 @@ def anisotropy(snap, box) -> float:
     ixx = (m * d[liq, 0] ** 2).sum()
     iyy = (m * d[liq, 1] ** 2).sum()
     return float((ixx - iyy) / (ixx + iyy))
+
+
+def nearest_distance(points: np.ndarray, targets: np.ndarray, box) -> np.ndarray:
+    """Distance from each point to the nearest target (minimum image), in chunks."""
+    L = np.asarray(box)
+    out = np.empty(len(points))
+    for k in range(0, len(points), 2000):
+        rel = points[k:k + 2000, None, :] - targets[None]
+        rel -= L * np.round(rel / L)
+        out[k:k + 2000] = np.sqrt((rel**2).sum(-1).min(1))
+    return out

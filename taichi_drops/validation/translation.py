@@ -13,6 +13,7 @@ from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result
+from .common import nearest_distance
 
 
 def main_area(sim: Simulation, box) -> tuple[float, int]:
@@ -52,15 +53,9 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
 def gas_pressure_spike(snap: dict[str, np.ndarray], box, clearance: float) -> float:
     """max |p - median p| over gas particles farther than ``clearance`` from every liquid
     particle (refinement fronts live there), in units rho_L U^2."""
-    L = np.asarray(box)
     gas = snap["phase"] != LIQUID
-    xl = snap["x"][~gas]
-    xg, pg = snap["x"][gas], snap["p"][gas]
-    far = np.ones(len(xg), bool)
-    for k in range(0, len(xg), 2000):
-        rel = xg[k:k + 2000, None, :] - xl[None]
-        rel -= L * np.round(rel / L)
-        far[k:k + 2000] = (rel**2).sum(-1).min(1) > clearance**2
+    pg = snap["p"][gas]
+    far = nearest_distance(snap["x"][gas], snap["x"][~gas], box) > clearance
     if not far.any():
         return 0.0
     return float(np.abs(pg[far] - np.median(pg[far])).max())
