@@ -20,10 +20,9 @@ One call of :meth:`Adapter.adapt` (every ``asr_interval`` outer steps, on a fres
 Mass, momentum and volume are conserved by every event (to round-off). Physics only: no IO.
 """
 
-import math
-
 import taichi as ti
 
+from .bands import fine_offset
 from .config import Config
 from .sph import shift
 from .sph.kernel import dw_bar
@@ -31,28 +30,6 @@ from .sph.neighbors import CellGrid, min_image
 from .state import GAS, LIQUID, ParticleState
 
 NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag``
-
-
-def fine_offset(cfg: Config) -> float:
-    """How far eq. 19's bands are pushed out so that band 0 is asr_fine spacings wide [D]."""
-    return (cfg.asr_fine - cfg.asr_k) * cfg.dx
-
-
-def band_index(cfg: Config, d: float) -> int:
-    """Eq. (19) on the host: band k of a gas particle at distance d from the liquid."""
-    x = max(d - fine_offset(cfg), 0.0) * (cfg.asr_cr - 1.0) / (cfg.asr_k * cfg.dx)
-    return max(0, math.floor(math.log1p(x) / math.log(cfg.asr_cr) + 1e-12))
-
-
-def band_spacing(cfg: Config, d: float) -> float:
-    """Reference spacing dS_k = C_r^k dS_0 at distance d, capped at asr_ds_max [D]."""
-    return min(cfg.dx * cfg.asr_cr ** band_index(cfg, d), cfg.asr_ds_max)
-
-
-def band_edge(cfg: Config, k: int) -> float:
-    """Outer edge of band k: B_k = K dS_0 (C_r^(k+1) - 1)/(C_r - 1), plus the offset [D]."""
-    return (cfg.asr_k * cfg.dx * (cfg.asr_cr ** (k + 1) - 1.0) / (cfg.asr_cr - 1.0)
-            + fine_offset(cfg))
 
 
 @ti.data_oriented
@@ -70,14 +47,12 @@ class Adapter:
         self.gs = float(cfg.asr_gamma_s)
         self.gm = float(cfg.asr_gamma_m)
         self.lam = float(cfg.asr_lambda)
-        self.rho_l = 1.0
         self.rho_g = float(cfg.rho_gas)
         # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
         # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
         # h only at the interface, where h is uniform, and the kernel tail they could miss there
         # is below 1e-3 of W(0))
         self.S = 1.0 + float(cfg.skin)
-        self.tight = self.S
         cap = state.capacity
         self.iface = ti.Vector.field(2, float, cap)
         self.n_iface = ti.field(ti.i32, ())
@@ -115,7 +90,7 @@ class Adapter:
 
     @ti.kernel
     def _distance_and_bands(self):
-        """aux = distance to the interface (0 for liquid); h, mr and a first reach bound."""
+        """Distance d to the interface (0 for liquid), then h, m_r and a first reach bound."""
         P = ti.static(self.state.P)
         big = 1e30
         g = (self.cr - 1.0) / self.K * self.hf / ti.sqrt(self.cr)  # dh/dd on the ramp
@@ -131,9 +106,8 @@ class Adapter:
                 P[i].mr = self.rho_g * ds * ds
                 P[i].h = self.ramp_h(d)
             else:
-                P[i].mr = self.rho_l * self.ds0 * self.ds0
+                P[i].mr = self.ds0 * self.ds0  # rho_L = 1
                 P[i].h = self.hf * self.ds0
-            P[i].aux = d
             # h_j <= hf dS_0 + g (d_i + 2 S h_j) for every j with r < 2 S h_j (d 1-Lipschitz)
             hb = self.hf * self.ds0 + g * d
             P[i].hr = ti.min(hb / (1.0 - 2.0 * self.S * g), self.hf * self.ds_max)
@@ -149,10 +123,10 @@ class Adapter:
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             hm = P[i].h
-            self.grid.for_each_within(i, ti.static(self.tight), self._t_reach, hm)
-            self.sep[i][0] = hm
+            self.grid.for_each_within(i, ti.static(self.S), self._t_reach, hm)
+            P[i].aux = hm
         for i in range(self.state.n_active[None]):
-            P[i].hr = self.sep[i][0]
+            P[i].hr = P[i].aux
 
     # ---- 3: classification -------------------------------------------------------------
     @ti.kernel

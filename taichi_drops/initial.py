@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from .bands import band_index
 from .config import Config, ConfigError
 from .state import GAS, LIQUID
 
@@ -81,23 +82,17 @@ def gas_bands(cfg: Config, fine_gas: np.ndarray) -> tuple[np.ndarray, np.ndarray
     The seams between bands are evened out by :meth:`taichi_drops.asr.Adapter.relax`.
     """
     L = lattice_box(cfg)
-    ds0, K, cr = cfg.dx, cfg.asr_k, cfg.asr_cr
-
-    off = (cfg.asr_fine - K) * ds0  # band 0 is asr_fine spacings wide (asr.fine_offset)
-
-    def band(d: np.ndarray) -> np.ndarray:
-        x = np.maximum(d - off, 0.0) * (cr - 1.0) / (K * ds0)
-        return np.floor(np.log1p(x) / np.log(cr) + 1e-12).astype(int)
+    ds0, cr = cfg.dx, cfg.asr_cr
 
     k_cap = max(0, math.ceil(math.log(cfg.asr_ds_max / ds0) / math.log(cr) - 1e-9))
     d0 = liquid_distance(cfg, fine_gas)
-    keep = band(d0) == 0 if k_cap > 0 else np.ones(len(fine_gas), bool)
+    keep = band_index(cfg, d0) == 0 if k_cap > 0 else np.ones(len(fine_gas), bool)
     xs, ms = [fine_gas[keep]], [np.full(keep.sum(), cfg.rho_gas * ds0 * ds0)]
     for k in range(1, k_cap + 1):
         s = min(ds0 * cr**k, cfg.asr_ds_max)
         n = (max(1, round(L[0] / s)), max(1, round(L[1] / s)))
         p = _lattice(L, n)
-        b = band(liquid_distance(cfg, p))
+        b = band_index(cfg, liquid_distance(cfg, p))
         sel = (b == k) if k < k_cap else (b >= k)
         xs.append(p[sel])
         ms.append(np.full(sel.sum(), cfg.rho_gas * L[0] / n[0] * L[1] / n[1]))
@@ -111,8 +106,7 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
     dx = cfg.dx
     Lx, Ly = lattice_box(cfg)
     nx, ny = round(Lx / dx), round(Ly / dx)
-    gx, gy = np.meshgrid((np.arange(nx) + 0.5) * dx, (np.arange(ny) + 0.5) * dx, indexing="ij")
-    x = np.stack([gx.ravel(), gy.ravel()], axis=1)
+    x = _lattice((Lx, Ly), (nx, ny))
     n = len(x)
     u = np.zeros((n, 2))
     phase = np.full(n, GAS, dtype=np.int32)

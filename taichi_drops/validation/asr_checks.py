@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import config
-from ..asr import band_spacing
+from ..bands import band_spacing
 from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import GAS, LIQUID
@@ -77,7 +77,7 @@ def bands(resolution: int = 20, t_end: float = 1.0,
     rho0 = s["rho0"][gas]
     ds = np.sqrt(s["m"][gas] / rho0)
     ds_ref = np.sqrt(s["mr"][gas] / rho0)
-    eq19 = np.array([band_spacing(cfg, v) for v in d])
+    eq19 = band_spacing(cfg, d)
     label_dev = np.abs(np.log(ds_ref / eq19) / np.log(cfg.asr_cr))  # in bands
     frac_label = float(np.mean(label_dev <= 1.0 + 1e-9))
     ratio = (ds / eq19) ** 2
@@ -107,7 +107,7 @@ def _plot_bands(cfg: config.Config, d: np.ndarray, ds: np.ndarray, ds_ref: np.nd
     ax.scatter(d, ds_ref / cfg.dx, s=1, alpha=0.4, c="tab:orange",
                label="assigned reference spacing")
     dd = np.linspace(0.0, d.max(), 800)
-    ax.plot(dd, [band_spacing(cfg, v) / cfg.dx for v in dd], "k-", lw=1.2,
+    ax.plot(dd, band_spacing(cfg, dd) / cfg.dx, "k-", lw=1.2,
             label="eq. 19 reference spacing")
     ax.set_xlabel("distance to the liquid [D]")
     ax.set_ylabel("particle spacing sqrt(m/rho0) / dS_0")
