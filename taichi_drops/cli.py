@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--x", type=float, help="impact parameter 2X/(d_l+d_s), in [0, 1)")
     r.add_argument("--delta", type=float, help="size ratio d_s/d_l, in (0, 1]")
     r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0")
+    r.add_argument("--quality", choices=("draft", "paper", "custom"), default=None,
+                   help="draft (default: 20 per large diameter or 10 per small one, 10 D x 6 D, "
+                   "ASR) or paper (D/40 in 30 D x 20 D, ASR); explicit options win")
     r.add_argument("--resolution", type=int, help="particles per large-drop diameter, >= 6")
     r.add_argument("--t-end", type=float, help="end time in units D/U, > 0")
     r.add_argument("--out", default=None, help="output folder (default runs/PRESET)")

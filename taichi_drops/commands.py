@@ -32,53 +32,45 @@ def _overrides(args: argparse.Namespace) -> dict[str, str]:
 def run(args: argparse.Namespace) -> int:
     from . import presets
 
-    over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end")
-            if getattr(args, k) is not None}
+    over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end",
+                                          "quality") if getattr(args, k) is not None}
     over.update(_overrides(args))
-    cfg = config_mod.make(presets.load(args.preset), **over)
+    cfg = presets.load(args.preset, **over)
+    if args.max_steps is not None and args.max_steps < 1:
+        raise ConfigError(f"max-steps: must be >= 1, got {args.max_steps}")
     name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
     rt = _init(args)
 
-    from .analysis.fragments import fragments
-    from .initial import lattice_box
-    from .simulation import BlowUp, Simulation
+    from .collision import CollisionRun
 
-    sim = Simulation(cfg)
+    job = CollisionRun(cfg, name)
+    sim = job.sim
     if not args.quiet:
         print(f"taichi-drops: {name}: {cfg.description or cfg.case} | We {cfg.we:g}, x {cfg.x:g}, "
-              f"Delta {cfg.delta:g}, Re {cfg.reynolds:.0f}, {cfg.resolution}/D, {sim.n} particles,"
-              f" {rt.arch} fp{rt.fp}", file=sys.stderr)
-    error = ""
-    try:
-        _advance_with_progress(sim, cfg.t_end, args.max_steps, args.quiet)
-    except BlowUp as e:
-        error = str(e)
-    sim.solver.grid.rebuild()
-    sim.labeler().label()
-    fr = fragments(sim.snapshot(), lattice_box(cfg))
-    big = [f for f in fr if f.n >= 5]
-    summary = dict(preset=name, t=sim.t, outer_steps=sim.step, acoustic_steps=sim.acoustic_steps,
-                   particles=sim.n, wall_s=sim.wall,
-                   particle_steps_per_s=sim.particle_steps_per_s, error=error,
-                   fragments=[dict(mass=f.mass, n=f.n, centroid=f.centroid.tolist(),
-                                   velocity=f.velocity.tolist(), composition=f.composition)
-                              for f in big])
+              f"Delta {cfg.delta:g}, Re {cfg.reynolds:.0f}, {cfg.resolution}/D "
+              f"({cfg.quality}), box {cfg.box[0]:g} x {cfg.box[1]:g} D, ASR "
+              f"{'on' if cfg.asr else 'off'}, {sim.n} particles, {rt.arch} fp{rt.fp}",
+              file=sys.stderr)
+    _run_with_progress(job, args.max_steps, args.quiet)
+    summary = job.summary()
     out.mkdir(parents=True, exist_ok=True)
     _write_json(out / "config.json", config_mod.to_dict(cfg))
+    _write_json(out / "diagnostics.json", job.rows)
     _write_json(out / "summary.json", summary)
-    _write_json(out / "diagnostics.json", sim.diag.rows)
-    print(f"t = {sim.t:.3f}: {len(big)} liquid fragment(s) of >= 5 particles; "
-          f"{sim.particle_steps_per_s:.3g} particle-steps/s; results in {out}/")
-    if error:
-        print(f"taichi-drops: {error}", file=sys.stderr)
+    sat = f", {summary['n_satellites']} satellite(s)" if summary["n_satellites"] else ""
+    print(f"{name}: {summary['outcome']}{sat} at t = {sim.t:.3f} D/U ({summary['stop_reason']}"
+          f"); {summary['wall_s']:.0f} s, {summary['particle_steps_per_s']:.3g} particle-steps/s;"
+          f" results in {out}/")
+    if job.error:
+        print(f"taichi-drops: {job.error}", file=sys.stderr)
         return 1
     return 0
 
 
-def _advance_with_progress(sim, t_end: float, max_steps: int | None, quiet: bool) -> None:
+def _run_with_progress(job, max_steps: int | None, quiet: bool) -> None:
     if quiet:
-        sim.advance(t_end, max_steps=max_steps)
+        job.run(max_steps=max_steps)
         return
     from rich.progress import (
         BarColumn,
@@ -88,24 +80,24 @@ def _advance_with_progress(sim, t_end: float, max_steps: int | None, quiet: bool
         TimeRemainingColumn,
     )
 
-    cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f}"), BarColumn(),
+    sim, t_end = job.sim, job.cfg.t_end
+    cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f} D/U"), BarColumn(),
             TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
             TimeRemainingColumn())
-    steps = [0]
+    t0 = time.perf_counter()
     with Progress(*cols, transient=False) as prog:
         task = prog.add_task("run", total=t_end, info="")
 
         def cb(s) -> None:
-            steps[0] += 1
-            if steps[0] % 5 == 0 or s.t >= t_end:
-                info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | "
-                        f"N {s.n} | {s.particle_steps / max(time.perf_counter() - t0, 1e-9):.3g}"
-                        " p-steps/s")
+            if s.step % 5 == 0:
+                out = job.outcome.outcome if job.outcome else ""
+                info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | N {s.n} | "
+                        f"{s.particle_steps / max(time.perf_counter() - t0, 1e-9):.3g} p-steps/s"
+                        f" | {out}")
                 prog.update(task, completed=s.t, info=info)
 
-        t0 = time.perf_counter()
-        sim.advance(t_end, callback=cb, max_steps=max_steps)
-        prog.update(task, completed=sim.t)
+        job.run(callback=cb, max_steps=max_steps)
+        prog.update(task, completed=t_end if job.stop_reason.startswith("settled") else sim.t)
 
 
 def _write_json(path: Path, data) -> None:

@@ -50,6 +50,17 @@ class Config:
     mode2: float = _f(0.0, "case=drop: amplitude A of the mode-2 velocity u = A (x, -y) [U/D]",
                       -10.0, 10.0)
     t_end: float = _f(6.0, "simulated end time [D/U]", 0.0, 1e6, lo_open=True)
+    quality: str = _f("draft", "resolution and box when not given: draft (20/D or 10 per small "
+                      "diameter, 10 D x 6 D, ASR) or paper (D/40, 30 D x 20 D, ASR)",
+                      choices=("draft", "paper", "custom"))
+    analysis_interval: float = _f(0.05, "time between outcome analyses and diagnostics rows "
+                                  "[D/U]", 0.0, 10.0, lo_open=True)
+    settle_time: float = _f(1.0, "the outcome is settled after this long without a topology "
+                            "change [D/U]", 0.0, 1e3)
+    settle_relax: float = _f(0.1, "coalescence is settled when the drop's deformation energy "
+                             "falls below this share of the energy available at the start",
+                             0.0, 1.0, lo_open=True)
+    stop_when_settled: bool = _f(True, "end the run as soon as the outcome is settled")
     # --- resolution and numerics -------------------------------------------------------------
     resolution: int = _f(20, "particles per large-drop diameter", 6, 2000)
     h_factor: float = _f(1.3, "smoothing length h = h_factor * spacing", 1.0, 2.0)
@@ -82,6 +93,8 @@ class Config:
                            "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
+    force_placement: bool = _f(True, "scale each particle's CSF force by r_i/R = 1 - kappa d "
+                               "(the force acts a distance d inside the interface)")
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
     shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)
@@ -240,15 +253,34 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
     return cfg
 
 
-def load_toml(path: str | Path, base: Config | None = None) -> Config:
-    """Read a preset or user TOML file (flat keys) into a validated Config."""
+QUALITY = {
+    # draft: 20 per large diameter (at least 10 per small one), a 10 D x 6 D box, ASR in the
+    # gas; paper: the paper's D/40 finest spacing in its 30 D x 20 D box, with ASR
+    "draft": dict(resolution=20, box=(10.0, 6.0), asr=True),
+    "paper": dict(resolution=40, box=(30.0, 20.0), asr=True),
+    "custom": {},
+}
+
+
+def quality_keys(quality: str, delta: float) -> dict[str, Any]:
+    """Config keys that a quality level sets (anything given explicitly wins over them)."""
+    if quality not in QUALITY:
+        raise ConfigError(f"quality: must be one of {', '.join(QUALITY)}, got {quality!r}")
+    out = dict(QUALITY[quality])
+    if "resolution" in out:
+        out["resolution"] = max(out["resolution"], math.ceil(10.0 / delta - 1e-9))
+    return out
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """The flat keys of a preset or user TOML file (checked by :func:`make`)."""
     try:
-        data = tomllib.loads(Path(path).read_text())
+        return tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: malformed TOML ({e})") from None
-    except OSError as e:
-        raise ConfigError(f"{path}: cannot read ({e.strerror})") from None
-    return make(base, **data)
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+
 
 
 def parse_set(items: list[str]) -> dict[str, str]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .config import Config, ConfigError, load_toml
+from .config import Config, ConfigError, make, quality_keys, read_toml
 
 _HERE = Path(__file__).resolve().parent
 
@@ -28,15 +28,32 @@ def describe() -> list[tuple[str, str]]:
     return out
 
 
-def load(name_or_path: str, base: Config | None = None) -> Config:
-    """A preset by name, or a TOML file by path."""
+def path_of(name_or_path: str) -> Path:
+    """The TOML file of a preset name, or a user's path."""
     p = Path(name_or_path)
     if p.suffix == ".toml" or p.exists():
         if not p.is_file():
             raise ConfigError(f"preset: no such file {name_or_path!r}")
-        return load_toml(p, base)
+        return p
     f = preset_dir() / f"{name_or_path}.toml"
     if not f.is_file():
         raise ConfigError(f"preset: unknown preset {name_or_path!r}; choose one of "
                           f"{', '.join(names())} or give a path to a .toml file")
-    return load_toml(f, base)
+    return f
+
+
+def load(name_or_path: str, **overrides) -> Config:
+    """A preset by name, or a TOML file by path, with ``overrides`` on top.
+
+    Precedence, lowest first: the defaults, the quality level's resolution and box
+    (config.QUALITY; the level from the overrides, the file, or draft), the file, the overrides.
+    """
+    data = read_toml(path_of(name_or_path))
+    merged = {**data, **{k.replace("-", "_"): v for k, v in overrides.items()}}
+    quality = str(merged.get("quality", "draft"))
+    try:
+        delta = float(merged.get("delta", Config().delta))
+    except (TypeError, ValueError):
+        delta = Config().delta  # make() reports the bad value below
+    keys = quality_keys(quality, delta) if 0.0 < delta <= 1.0 else {}
+    return make(**{**keys, **merged})

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import initial
-from .analysis.fragments import FragmentLabeler
+from .analysis.fragments import Fragment, FragmentLabeler
 from .asr import Adapter
 from .config import Config
 from .solver import Solver
@@ -133,6 +133,11 @@ class Simulation:
         if lab is None or lab.state is not self.state:
             lab = self._labeler = FragmentLabeler(self.state, self.solver.grid)
         return lab
+
+    def fragments(self) -> list[Fragment]:
+        """Liquid fragments of the current state, largest first (re-sorts the records)."""
+        self.solver.grid.rebuild()
+        return self.labeler().fragments()
 
     def grow(self, capacity: int) -> None:
         """Re-allocate the pool with room for ``capacity`` records, keeping every particle;

@@ -51,6 +51,7 @@ class Solver:
         self.smooth = bool(cfg.curvature_smoothing)
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
+        self.placement = bool(cfg.force_placement)
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
@@ -201,6 +202,8 @@ class Solver:
                 if P[i].gmag > 0.0 and acc[5] > 0.0:
                     kappa = acc[4] / acc[5]
             P[i].aux = kappa
+            if ti.static(self.placement):
+                kappa *= surface_tension.placement(kappa, P[i].dist)
             st = self.sigma * kappa / self.vol(i) * ti.Vector([acc[0], acc[1]])
             P[i].f = st + ti.Vector([acc[2], acc[3]])
         for i in range(self.state.n_active[None]):

@@ -80,3 +80,17 @@ def interface_distance(cbar, table: ti.template(), n: ti.template()):
 def to_interface(kappa, d):
     """kappa of the interface seen from a particle a signed distance d inside it: k/(1 + k d)."""
     return kappa / ti.max(1.0 + kappa * d, 0.25)
+
+
+@ti.func
+def placement(kappa, d):
+    """Force factor r_i/R = 1 - kappa d of a particle a signed distance d inside the interface.
+
+    The density-weighted CSF force (pass 3) lands on the liquid side, a distance d inside the
+    interface, at radius r_i = R - d. A radial force F at radius r adds F/(2 pi r) to the
+    pressure jump (the integral of f dr along a ray), so the same force placed at r_i instead of
+    at R inflates the jump by R/r_i: +5.3 % at 20/D and +3.0 % at 40/D on a frozen lattice
+    (sigma 0.1), a first-order error in h. Scaling the force by r_i/R puts it back where the
+    interface is; the same factor holds on the gas side (d < 0, r_j > R).
+    """
+    return ti.min(ti.max(1.0 - kappa * d, 0.5), 1.5)

@@ -14,8 +14,6 @@ import math
 import numpy as np
 
 from .. import config
-from ..analysis.fragments import fragments
-from ..initial import lattice_box
 from ..simulation import BlowUp, Simulation
 from . import Result, check
 
@@ -27,7 +25,6 @@ def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float
     cfg = config.make(case="collision", we=we, x=0.0, resolution=resolution, box=box,
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
-    L = lattice_box(cfg)
     history, error = [], ""
     m_liq0 = sim.solver.totals_dict()["mass_liquid"]
     for ts in np.arange(sample, t_end + 1e-9, sample):
@@ -36,9 +33,7 @@ def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float
         except BlowUp as e:
             error = str(e)
             break
-        sim.solver.grid.rebuild()
-        sim.labeler().label()
-        fr = fragments(sim.snapshot(), L)
+        fr = sim.fragments()
         debris = sum(f.mass for f in fr if f.n < DEBRIS)
         big = [f for f in fr if f.n >= DEBRIS]
         history.append(dict(t=round(sim.t, 4), fragments=len(big), debris_fraction=debris / m_liq0,

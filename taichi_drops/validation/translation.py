@@ -8,7 +8,6 @@ from __future__ import annotations
 import numpy as np
 
 from .. import config
-from ..analysis.fragments import fragments
 from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import LIQUID
@@ -16,11 +15,9 @@ from . import Result
 from .common import nearest_distance
 
 
-def main_area(sim: Simulation, box) -> tuple[float, int]:
+def main_area(sim: Simulation) -> tuple[float, int]:
     """Area of the largest liquid fragment and the number of fragments."""
-    sim.solver.grid.rebuild()
-    sim.labeler().label()
-    frags = fragments(sim.snapshot(), box)
+    frags = sim.fragments()
     return frags[0].area, len(frags)
 
 
@@ -30,13 +27,13 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
                       **overrides)
     sim = Simulation(cfg)
     box = lattice_box(cfg)
-    a0, _ = main_area(sim, box)
+    a0, _ = main_area(sim)
     area_exact = np.pi * 0.25
     spike = 0.0
     for ts in np.arange(0.25, t_end + 1e-9, 0.25):
         sim.advance(ts)
         spike = max(spike, gas_pressure_spike(sim.snapshot(("x", "p", "phase")), box, 3 * cfg.h))
-    a1, nfrag = main_area(sim, box)
+    a1, nfrag = main_area(sim)
     s = sim.snapshot(("u", "m", "phase"))
     liq = s["phase"] == LIQUID
     u_drop = float((s["m"][liq] * s["u"][liq, 0]).sum() / s["m"][liq].sum())

@@ -1,0 +1,143 @@
+"""Outcome of a binary collision from its liquid fragments (host side, numpy only).
+
+Frame and tags (initial.drop_centres): drop 1 (tag 1, the large one) starts on the -x side
+moving +x, drop 2 on the +x side moving -x; the impact offset is across the axis (y).
+
+Main fragments are the largest one and, if it holds at least ``major`` of the small drop's
+mass, the second largest. Fragments of fewer than ``min_n`` particles are debris (shed single
+particles, reported by mass); every other fragment is a satellite.
+
+With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A - x_B:
+  - receding means s.v > 0;
+  - stretching separation: A still moves in drop 1's original direction relative to B
+    (v_x > 0): the drops kept going;
+  - reflexive separation: the fragments recoiled along the axis (v_x < 0, |v_x| >= |v_y|) and
+    each is mainly made of the drop from its side (A, on the -x side, mainly drop 1; B mainly
+    drop 2);
+  - a split across the axis (fragments of mixed composition, or moving apart across the axis)
+    is neither, and stays ``unsettled`` with that reason;
+  - bouncing: two main fragments that never touched (no fragment ever held both drops).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .fragments import Fragment
+
+OUTCOMES = ("coalescence", "reflexive_separation", "stretching_separation", "bouncing",
+            "unsettled")
+
+
+@dataclass
+class Outcome:
+    outcome: str
+    n_fragments: int  # main fragments and satellites (debris not counted)
+    n_satellites: int
+    debris_mass: float
+    mass_exchange: float  # share of each main fragment's mass from the other drop (mean)
+    receding: bool
+    reason: str = ""
+    table: list[dict] = field(default_factory=list)  # main fragments, then satellites
+
+    @property
+    def topology(self) -> tuple[int, int]:
+        return (self.n_fragments - self.n_satellites, self.n_satellites)
+
+
+def _offset(a: np.ndarray, b: np.ndarray, box: tuple[float, float] | None) -> np.ndarray:
+    d = a - b
+    if box is not None:
+        L = np.asarray(box, dtype=float)
+        d -= L * np.round(d / L)
+    return d
+
+
+def classify(frags: list[Fragment], m_small: float, touched: bool,
+             box: tuple[float, float] | None = None, major: float = 0.5,
+             min_n: int = 5) -> Outcome:
+    """Classify one instant (fragments largest first, as FragmentLabeler.fragments returns)."""
+    real = [f for f in frags if f.n >= min_n]
+    debris = float(sum(f.mass for f in frags if f.n < min_n))
+    if not real:
+        return Outcome("unsettled", 0, 0, debris, 0.0, False, "no liquid fragment")
+    main = real[:1] + [f for f in real[1:2] if f.mass >= major * m_small]
+    n_sat = len(real) - len(main)
+    rows = [dict(role="main" if k < len(main) else "satellite", **f.row())
+            for k, f in enumerate(real)]
+    if len(main) == 1:
+        f = main[0]
+        exch = min(f.composition.get(1, 0.0), f.composition.get(2, 0.0))
+        return Outcome("coalescence", len(real), n_sat, debris, exch, False, "", rows)
+    a, b = sorted(main, key=lambda f: -f.composition.get(1, 0.0))
+    v = a.velocity - b.velocity
+    s = _offset(a.centroid, b.centroid, box)
+    receding = bool(s @ v > 0.0)
+    fa, fb = a.composition.get(1, 0.0), b.composition.get(1, 0.0)
+    exch = 0.5 * ((1.0 - fa) + fb)
+    out = Outcome("unsettled", len(real), n_sat, debris, exch, receding, "", rows)
+    if not receding:
+        out.reason = "main fragments not receding"
+    elif not touched:
+        out.outcome = "bouncing"
+    elif fa - fb < 0.4:
+        out.reason = (f"main fragments of mixed composition (drop-1 share {fa:.2f} and "
+                      f"{fb:.2f}): a split across the collision axis")
+    elif v[0] > 0.0:
+        out.outcome = "stretching_separation"
+    elif abs(v[0]) >= abs(v[1]) and fa > 0.5 and fb < 0.5:
+        out.outcome = "reflexive_separation"
+    else:
+        out.reason = "main fragments recede across the collision axis"
+    return out
+
+
+class OutcomeTracker:
+    """Follows the outcome through a run and says when it is settled.
+
+    Settled: no change of topology (main fragments, satellites) for ``settle_time``, and either
+    separated fragments receding, or one drop relaxing: its deformation energy (internal kinetic
+    energy plus surface energy above that of one circle of the same area) below ``relax`` of the
+    energy available at the start.
+    """
+
+    def __init__(self, m_small: float, sigma: float, e_avail: float, l_circle: float,
+                 box: tuple[float, float], settle_time: float = 1.0, relax: float = 0.1):
+        self.m_small, self.sigma, self.box = m_small, sigma, box
+        self.e_avail = max(e_avail, 1e-30)
+        self.l_circle = l_circle
+        self.settle_time, self.relax = settle_time, relax
+        self.touched = False
+        self.topology: tuple[int, int] | None = None
+        self.since = 0.0
+        self.last: Outcome | None = None
+        self.deformation = float("nan")
+
+    def update(self, t: float, frags: list[Fragment], interface_length: float) -> Outcome:
+        self.touched |= any(min(f.composition.get(1, 0.0), f.composition.get(2, 0.0)) > 0.01
+                            for f in frags)
+        out = classify(frags, self.m_small, self.touched, self.box)
+        if out.topology != self.topology:
+            self.topology, self.since = out.topology, t
+        ke = sum(f.ke_internal for f in frags)
+        self.deformation = (ke + self.sigma * max(interface_length - self.l_circle, 0.0)) \
+            / self.e_avail
+        self.last = out
+        self._t = t
+        return out
+
+    @property
+    def settled(self) -> str:
+        """Empty while unsettled, else the reason the outcome is settled."""
+        out = self.last
+        if out is None or self._t - self.since < self.settle_time:
+            return ""
+        if out.outcome == "coalescence" and self.deformation < self.relax:
+            return (f"one drop relaxing: deformation energy {self.deformation:.3f} of the "
+                    f"available, topology unchanged for {self._t - self.since:.2f} D/U")
+        if out.outcome in ("reflexive_separation", "stretching_separation", "bouncing"):
+            return (f"fragments receding, topology unchanged for {self._t - self.since:.2f} "
+                    "D/U")
+        return ""

@@ -1,0 +1,135 @@
+"""A collision run: the simulation plus outcome analysis, diagnostics and the stop criterion.
+
+Every ``analysis_interval`` time units the liquid fragments are labelled and reduced on the
+device (analysis/fragments.py), the outcome is classified (analysis/outcome.py) and one row of
+diagnostics is recorded; the run stops at ``t_end`` or, with ``stop_when_settled``, as soon as
+the outcome is settled. Host glue only: no files, windows or progress bars.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from .analysis.outcome import Outcome, OutcomeTracker
+from .config import Config
+from .simulation import BlowUp, Simulation
+
+
+class CollisionRun:
+    def __init__(self, cfg: Config, name: str = "", **sim_kw):
+        self.cfg, self.name = cfg, name
+        self.sim = Simulation(cfg, diag_interval=cfg.analysis_interval, **sim_kw)
+        d_l, d_s = 1.0, cfg.delta
+        self.m_small = math.pi * d_s**2 / 4.0  # rho_L = 1
+        self.tracker = OutcomeTracker(self.m_small, cfg.sigma, 1.0, 0.0, None,
+                                      settle_time=cfg.settle_time, relax=cfg.settle_relax)
+        self.l_ratio = math.sqrt(d_l**2 + d_s**2) / (d_l + d_s)  # one circle / two circles
+        self.rows: list[dict] = []
+        self.outcome: Outcome | None = None
+        self.stop_reason = ""
+        self.error = ""
+        self._t0 = self.sim.solver.totals_dict()
+
+    def _calibrate(self, tot: dict[str, float]) -> None:
+        """At the first analysis the drops are still circles: the measured interface length
+        (sum |grad c| V) sets the one-circle length in the same measure, and the available
+        energy is the liquid's kinetic energy plus the surface energy above one circle."""
+        tr = self.tracker
+        tr.box = self.sim.solver.grid.box.to_numpy()
+        tr.l_circle = self.l_ratio * tot["interface_length"]
+        tr.e_avail = self._t0["ke_liquid"] + self.cfg.sigma * (1.0 - self.l_ratio) * \
+            tot["interface_length"]
+
+    def analyse(self) -> dict:
+        sim = self.sim
+        frags = sim.fragments()
+        tot = sim.solver.totals_dict()
+        if not self.rows:
+            self._calibrate(tot)
+        out = self.tracker.update(sim.t, frags, tot["interface_length"])
+        self.outcome = out
+        gap_p, gap_n = sim.labeler().gap_pressure()
+        n_liq = sum(f.n for f in frags)
+        t0 = self._t0
+        row = dict(
+            t=sim.t, step=sim.step, dt=sim.last.get("dt", math.nan),
+            ke_liquid=tot["ke_liquid"], ke=tot["ke"],
+            surface_energy=self.cfg.sigma * tot["interface_length"],
+            deformation=self.tracker.deformation,
+            mass_error_liquid=abs(tot["mass_liquid"] - t0["mass_liquid"]) / t0["mass_liquid"],
+            mass_error_gas=abs(tot["mass_gas"] - t0["mass_gas"]) / t0["mass_gas"],
+            momentum_x=tot["px"], momentum_y=tot["py"],
+            momentum_drift=math.hypot(tot["px"] - t0["px"], tot["py"] - t0["py"]) /
+            self.p_ref, n_fragments=out.n_fragments, n_satellites=out.n_satellites,
+            debris_mass=out.debris_mass, outcome=out.outcome, gap_pressure_max=gap_p,
+            gap_particles=gap_n, n_liquid=n_liq, n_gas=sim.n - n_liq)
+        self.rows.append(row)
+        return row
+
+    @property
+    def p_ref(self) -> float:
+        """Momentum of the small drop in the centre-of-mass frame: m_s u_s."""
+        ml = math.pi / 4.0
+        return self.m_small * ml / (ml + self.m_small)
+
+    def run(self, callback: Callable[[Simulation], None] | None = None,
+            max_steps: int | None = None) -> Outcome:
+        cfg, sim = self.cfg, self.sim
+        start = sim.step
+        t0 = time.perf_counter()
+        if not self.rows:
+            self.analyse()
+        while sim.t < cfg.t_end - 1e-12:
+            left = None if max_steps is None else max_steps - (sim.step - start)
+            if left is not None and left <= 0:
+                self.stop_reason = f"max_steps ({max_steps}) reached"
+                break
+            t_next = min(cfg.t_end, sim.t + cfg.analysis_interval)
+            try:
+                sim.advance(t_next, callback=callback, max_steps=left)
+            except BlowUp as e:
+                self.error = str(e)
+                self.stop_reason = "blow-up"
+                break
+            self.analyse()
+            settled = self.tracker.settled
+            if cfg.stop_when_settled and settled:
+                self.stop_reason = f"settled: {settled}"
+                break
+        else:
+            self.stop_reason = "t_end reached"
+            if self.tracker.settled:
+                self.stop_reason += f" (settled: {self.tracker.settled})"
+        self.wall = time.perf_counter() - t0
+        return self.outcome
+
+    def summary(self) -> dict:
+        cfg, sim, out = self.cfg, self.sim, self.outcome
+        rows = self.rows
+        settled = bool(self.tracker.settled)
+        name = out.outcome if (settled or out.outcome == "coalescence") else "unsettled"
+        if self.error:
+            name = "unsettled"
+        return dict(
+            preset=self.name, description=cfg.description,
+            inputs=dict(we=cfg.we, x=cfg.x, delta=cfg.delta, re=cfg.reynolds,
+                        oh=cfg.oh if cfg.re == 0 else None, resolution=cfg.resolution,
+                        box=list(cfg.box), asr=cfg.asr, quality=cfg.quality,
+                        t_end=cfg.t_end),
+            outcome=name, outcome_at_stop=out.outcome, settled=settled,
+            reason=out.reason, n_fragments=out.n_fragments, n_satellites=out.n_satellites,
+            debris_mass_fraction=out.debris_mass / (math.pi / 4.0 + self.m_small),
+            mass_exchange=out.mass_exchange, fragments=out.table,
+            touched=self.tracker.touched,
+            mass_error=max(max(r["mass_error_liquid"], r["mass_error_gas"]) for r in rows),
+            momentum_drift=max(r["momentum_drift"] for r in rows),
+            gap_pressure_max=float(np.nanmax([r["gap_pressure_max"] for r in rows] + [-1e30]))
+            if any(r["gap_particles"] for r in rows) else None,
+            outer_steps=sim.step, acoustic_steps=sim.acoustic_steps, t=sim.t,
+            particles=sim.n, wall_s=self.wall, wall_s_solver=sim.wall,
+            particle_steps_per_s=sim.particle_steps_per_s,
+            stop_reason=self.stop_reason, error=self.error)
