@@ -1,6 +1,7 @@
 """Command line: argument parsing only; everything else is the package API.
 
 taichi-drops [run] --preset NAME ...   a collision from a preset (the default command)
+taichi-drops resume DIR              continue a run from its checkpoint
 taichi-drops validate CASE ...         analytic validation cases (JSON + table)
 taichi-drops bench ...                 particle-steps/s on the square-droplet case
 taichi-drops presets                   list the presets
@@ -14,7 +15,7 @@ import sys
 
 from .config import ConfigError
 
-COMMANDS = ("run", "validate", "bench", "presets")
+COMMANDS = ("run", "resume", "validate", "bench", "presets")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -58,11 +59,23 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resolution", type=int, help="particles per large-drop diameter, >= 6")
     r.add_argument("--t-end", type=float, help="end time in units D/U, > 0")
     r.add_argument("--out", default=None, help="output folder (default runs/PRESET)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="replace a different run already in the output folder")
+    r.add_argument("--output-interval", type=float, default=None,
+                   help="time between particle snapshots in run.h5, D/U, > 0 (default 0.1)")
+    r.add_argument("--checkpoint-interval", type=float, default=None,
+                   help="time between checkpoints, D/U, > 0 (default 1)")
     r.add_argument("--max-steps", type=int, default=None,
                    help="stop after this many outer steps (smoke tests)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     _config_args(r)
     _runtime_args(r)
+
+    rs = sub.add_parser("resume", help="continue a run from the checkpoint in its folder")
+    rs.add_argument("dir", help="the run's output folder (holds checkpoint.h5)")
+    rs.add_argument("--t-end", type=float, default=None, help="new end time, D/U, > 0")
+    rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    _runtime_args(rs)
 
     v = sub.add_parser("validate", help="run a validation case against its analytic value")
     v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "

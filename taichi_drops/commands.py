@@ -33,44 +33,83 @@ def run(args: argparse.Namespace) -> int:
     from . import presets
 
     over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end",
-                                          "quality") if getattr(args, k) is not None}
+                                          "quality", "output_interval", "checkpoint_interval")
+            if getattr(args, k) is not None}
     over.update(_overrides(args))
     cfg = presets.load(args.preset, **over)
     if args.max_steps is not None and args.max_steps < 1:
         raise ConfigError(f"max-steps: must be >= 1, got {args.max_steps}")
     name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
+    from .driver import check_out_dir
+
+    check_out_dir(out, config_mod.to_dict(cfg), args.overwrite)
     rt = _init(args)
 
     from .collision import CollisionRun
 
     job = CollisionRun(cfg, name)
-    sim = job.sim
     if not args.quiet:
         print(f"taichi-drops: {name}: {cfg.description or cfg.case} | We {cfg.we:g}, x {cfg.x:g}, "
               f"Delta {cfg.delta:g}, Re {cfg.reynolds:.0f}, {cfg.resolution}/D "
               f"({cfg.quality}), box {cfg.box[0]:g} x {cfg.box[1]:g} D, ASR "
-              f"{'on' if cfg.asr else 'off'}, {sim.n} particles, {rt.arch} fp{rt.fp}",
+              f"{'on' if cfg.asr else 'off'}, {job.sim.n} particles, {rt.arch} fp{rt.fp}",
               file=sys.stderr)
-    _run_with_progress(job, args.max_steps, args.quiet)
+    return _drive(job, out, args, resume=False)
+
+
+def resume(args: argparse.Namespace) -> int:
+    from .driver import load_checkpoint
+
+    if args.t_end is not None and args.t_end <= 0:
+        raise ConfigError(f"t-end: must be > 0, got {args.t_end}")
+    _init(args)
+    over = {"t_end": args.t_end} if args.t_end is not None else {}
+    job = load_checkpoint(Path(args.dir), **over)
+    if not args.quiet:
+        print(f"taichi-drops: resuming {job.name} in {args.dir} at t = {job.sim.t:.4g} D/U "
+              f"(step {job.sim.step}), t_end {job.cfg.t_end:g}", file=sys.stderr)
+    return _drive(job, Path(args.dir), args, resume=True)
+
+
+def _drive(job, out: Path, args: argparse.Namespace, resume: bool) -> int:
+    """Run ``job`` writing ``out``; signals leave a checkpoint and a resume hint."""
+    from .collision import Interrupted
+    from .driver import SIGNAL_STATUS, RunOutput, stop_on_signals
+
+    files = RunOutput(out, job, resume=resume)
+    status = 0
+    with stop_on_signals() as check:
+        try:
+            _run_with_progress(job, getattr(args, "max_steps", None), args.quiet, check,
+                               files.on_analysis)
+        except Interrupted as e:
+            job.stop_reason = f"interrupted ({e})"
+            files.checkpoint()
+            status = SIGNAL_STATUS[check.got[0]]
+            print(f"taichi-drops: interrupted by {e} at t = {job.sim.t:.4g} D/U; checkpoint "
+                  f"written; continue with: taichi-drops resume {out}", file=sys.stderr)
     summary = job.summary()
-    out.mkdir(parents=True, exist_ok=True)
-    _write_json(out / "config.json", config_mod.to_dict(cfg))
-    _write_json(out / "diagnostics.json", job.rows)
-    _write_json(out / "summary.json", summary)
+    if job.error:  # keep the last good checkpoint: nothing is written over it
+        summary["checkpoint"] = str(out / "checkpoint.h5")
+    elif status == 0:
+        files.checkpoint()
+    files.finish(summary)
+    if status:
+        return status
     sat = f", {summary['n_satellites']} satellite(s)" if summary["n_satellites"] else ""
-    print(f"{name}: {summary['outcome']}{sat} at t = {sim.t:.3f} D/U ({summary['stop_reason']}"
-          f"); {summary['wall_s']:.0f} s, {summary['particle_steps_per_s']:.3g} particle-steps/s;"
-          f" results in {out}/")
+    print(f"{job.name}: {summary['outcome']}{sat} at t = {job.sim.t:.3f} D/U "
+          f"({summary['stop_reason']}); {summary['wall_s']:.0f} s, "
+          f"{summary['particle_steps_per_s']:.3g} particle-steps/s; results in {out}/")
     if job.error:
-        print(f"taichi-drops: {job.error}", file=sys.stderr)
+        print(f"taichi-drops: {job.error}; the last good checkpoint is kept", file=sys.stderr)
         return 1
     return 0
 
 
-def _run_with_progress(job, max_steps: int | None, quiet: bool) -> None:
+def _run_with_progress(job, max_steps: int | None, quiet: bool, check, on_analysis) -> None:
     if quiet:
-        job.run(max_steps=max_steps)
+        job.run(callback=check, max_steps=max_steps, on_analysis=on_analysis)
         return
     from rich.progress import (
         BarColumn,
@@ -89,6 +128,7 @@ def _run_with_progress(job, max_steps: int | None, quiet: bool) -> None:
         task = prog.add_task("run", total=t_end, info="")
 
         def cb(s) -> None:
+            check(s)
             if s.step % 5 == 0:
                 out = job.outcome.outcome if job.outcome else ""
                 info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | N {s.n} | "
@@ -96,11 +136,11 @@ def _run_with_progress(job, max_steps: int | None, quiet: bool) -> None:
                         f" | {out}")
                 prog.update(task, completed=s.t, info=info)
 
-        job.run(callback=cb, max_steps=max_steps)
+        job.run(callback=cb, max_steps=max_steps, on_analysis=on_analysis)
         prog.update(task, completed=t_end if job.stop_reason.startswith("settled") else sim.t)
 
 
-def _write_json(path: Path, data) -> None:
+def _write_json(path: Path, data) -> None:  # validation and bench results
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=2, default=float))
     tmp.replace(path)

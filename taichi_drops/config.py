@@ -61,6 +61,11 @@ class Config:
                              "falls below this share of the energy available at the start",
                              0.0, 1.0, lo_open=True)
     stop_when_settled: bool = _f(True, "end the run as soon as the outcome is settled")
+    output_interval: float = _f(0.1, "time between particle snapshots in run.h5 [D/U] (taken at "
+                                "the first analysis at or after each multiple)", 0.0, 1e6,
+                                lo_open=True)
+    checkpoint_interval: float = _f(1.0, "time between checkpoints [D/U]", 0.0, 1e6,
+                                    lo_open=True)
     # --- resolution and numerics -------------------------------------------------------------
     resolution: int = _f(20, "particles per large-drop diameter", 6, 2000)
     h_factor: float = _f(1.3, "smoothing length h = h_factor * spacing", 1.0, 2.0)

@@ -39,13 +39,19 @@ class Simulation:
     """One run of a configuration: particles, solver, clock and diagnostics."""
 
     def __init__(self, cfg: Config, diag_interval: float = 0.05,
-                 capacity_factor: float | None = None, relax_iterations: int = 60):
+                 capacity_factor: float | None = None, relax_iterations: int = 60,
+                 restore: tuple[dict[str, np.ndarray], dict] | None = None):
+        """A new run of ``cfg``, or with ``restore = (pool, meta)`` (see :meth:`checkpoint`)
+        the continuation of one, bit for bit."""
         self.cfg = cfg
-        arrays = initial.particles(cfg)
+        arrays = initial.particles(cfg) if restore is None else restore[0]
         n = len(arrays["x"])
         if capacity_factor is None:  # room for the gas refining round moving drops
             capacity_factor = 1.5 if cfg.asr else 1.25
-        self.state = ParticleState(max(n + 16, math.ceil(n * capacity_factor)))
+        cap = max(n + 16, math.ceil(n * capacity_factor))
+        if restore is not None:
+            cap = max(cap, int(restore[1]["capacity"]))
+        self.state = ParticleState(cap)
         self.state.load(arrays)
         self.solver = Solver(cfg, self.state)
         self.adapter: Adapter | None = None
@@ -53,7 +59,8 @@ class Simulation:
         self.asr_audit: list[list[float]] | None = None  # set to [] to audit every ASR call
         if cfg.asr:
             self.adapter = Adapter(cfg, self.state, self.solver.grid)
-            self.adapter.relax(relax_iterations)
+            if restore is None:
+                self.adapter.relax(relax_iterations)
         self.t = 0.0
         self.step = 0  # outer steps
         self.acoustic_steps = 0
@@ -63,6 +70,25 @@ class Simulation:
         self._next_diag = 0.0
         self.wall = 0.0
         self.u_blowup = 50.0  # speed bound [U]; far above any physical speed in these runs
+        self.rho_dev_bound = 0.5  # |rho/rho0 - 1| bound; weakly compressible runs stay ~1e-2
+        if restore is not None:
+            meta = restore[1]
+            self.state.next_pid[None] = int(meta["next_pid"])
+            for k in ("t", "step", "acoustic_steps", "particle_steps", "wall"):
+                setattr(self, k, type(getattr(self, k))(meta[k]))
+            self._next_diag = float(meta["next_diag"])
+            self.diag.rows = list(meta["diag_rows"])
+            self.asr_totals = dict(meta["asr_totals"])
+            self.last = dict(meta["last"])
+
+    def checkpoint(self) -> tuple[dict[str, np.ndarray], dict]:
+        """The whole pool (every record field of the live particles) and the clocks."""
+        meta = dict(t=self.t, step=self.step, acoustic_steps=self.acoustic_steps,
+                    particle_steps=self.particle_steps, wall=self.wall,
+                    next_diag=self._next_diag, diag_rows=self.diag.rows,
+                    asr_totals=self.asr_totals, last=self.last, capacity=self.state.capacity,
+                    next_pid=int(self.state.next_pid[None]))
+        return self.snapshot(), meta
 
     @property
     def n(self) -> int:
@@ -78,6 +104,12 @@ class Simulation:
                 max_steps: int | None = None) -> None:
         """Run outer steps until ``t_end`` (or ``max_steps`` outer steps)."""
         start = time.perf_counter()
+        try:
+            self._advance(t_end, callback, max_steps)
+        finally:
+            self.wall += time.perf_counter() - start
+
+    def _advance(self, t_end: float, callback, max_steps: int | None) -> None:
         steps = 0
         while self.t < t_end - 1e-12 and (max_steps is None or steps < max_steps):
             if self.t >= self._next_diag - 1e-12:
@@ -92,14 +124,28 @@ class Simulation:
             self.acoustic_steps += info["n_acoustic"]
             self.particle_steps += info["n_acoustic"] * self.n
             self.last = info
-            if not math.isfinite(info["u_max"]) or info["u_max"] > self.u_blowup:
-                raise BlowUp(f"blow-up at t = {self.t:.4g} (step {self.step}): max speed "
-                             f"{info['u_max']:.3g} U with {self.n} particles")
+            self._check(info)
             if callback is not None:
                 callback(self)
         if self.t >= t_end - 1e-12 and (not self.diag.rows or self.diag.rows[-1]["t"] < self.t):
             self.record()
-        self.wall += time.perf_counter() - start
+
+    def _check(self, info: dict[str, float]) -> None:
+        """Stop at once on an unphysical state: the message names time, step, quantity and
+        particle count."""
+        where = f"at t = {self.t:.4g} (step {self.step}) with {self.n} particles"
+        bad = [k for k in ("u_max", "a_max", "f_max", "rho_dev_max") if not
+               math.isfinite(info[k])]
+        if bad:
+            raise BlowUp(f"blow-up {where}: {bad[0]} is {info[bad[0]]}")
+        if info["u_max"] > self.u_blowup:
+            raise BlowUp(f"blow-up {where}: max speed {info['u_max']:.3g} U exceeds "
+                         f"{self.u_blowup:g} U")
+        if info["rho_dev_max"] > self.rho_dev_bound:
+            raise BlowUp(f"blow-up {where}: density departs from its phase's reference by "
+                         f"{info['rho_dev_max']:.3g} (bound {self.rho_dev_bound:g})")
+        if self.state.overflow[None]:
+            raise BlowUp(f"particle pool overflow {where}: capacity {self.state.capacity}")
 
     def adapt(self) -> dict[str, int]:
         """One adaptation call; grows the pool (host re-allocation) when the splits need room."""

@@ -14,7 +14,10 @@ With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A -
   - reflexive separation: the fragments recoiled along the axis (v_x < 0, |v_x| >= |v_y|) and
     each is mainly made of the drop from its side (A, on the -x side, mainly drop 1; B mainly
     drop 2);
-  - a split across the axis (fragments of mixed composition, or moving apart across the axis)
+  - both need A and B to differ in make-up (drop-1 shares at least 0.1 apart): the paper's
+    stretching separation leaves "subdrops with mixed masses" (its Fig. 11), so no purity is
+    asked for beyond that;
+  - a split across the axis (fragments of the same make-up, or moving apart across the axis)
     is neither, and stays ``unsettled`` with that reason;
   - bouncing: two main fragments that never touched (no fragment ever held both drops).
 """
@@ -82,7 +85,7 @@ def classify(frags: list[Fragment], m_small: float, touched: bool,
         out.reason = "main fragments not receding"
     elif not touched:
         out.outcome = "bouncing"
-    elif fa - fb < 0.4:
+    elif fa - fb < 0.1:
         out.reason = (f"main fragments of mixed composition (drop-1 share {fa:.2f} and "
                       f"{fb:.2f}): a split across the collision axis")
     elif v[0] > 0.0:

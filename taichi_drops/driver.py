@@ -1,0 +1,130 @@
+"""The files of a collision run and their schedule: snapshots, checkpoints, signals.
+
+Output folder:
+  config.json       the validated config (written first; identifies the run)
+  run.h5 / run.xmf  snapshots every output_interval, diagnostics, outcome (io.py)
+  checkpoint.h5     every checkpoint_interval and on SIGINT/SIGTERM (atomic)
+  diagnostics.json  the diagnostics time series
+  summary.json      inputs, outcome, fragments, errors, timings (written last)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+from contextlib import contextmanager
+from pathlib import Path
+
+from . import config as config_mod
+from .collision import CollisionRun, Interrupted
+from .config import ConfigError
+from .io import RunWriter, atomic_write_text, read_checkpoint, write_checkpoint
+
+SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+
+
+def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
+    """Refuse a folder that holds a different run (unless ``overwrite``) or is not a folder."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"out: {out} exists and is not a folder")
+    old = out / "config.json"
+    if old.is_file() and not overwrite:
+        try:
+            same = json.loads(old.read_text()) == json.loads(json.dumps(cfg_dict))
+        except (OSError, ValueError):
+            same = False
+        if not same:
+            raise ConfigError(f"out: {out} already holds a different run; choose another "
+                              "--out, pass --overwrite, or continue it with 'taichi-drops "
+                              "resume'")
+
+
+class RunOutput:
+    def __init__(self, out: Path, job: CollisionRun, resume: bool = False):
+        self.out, self.job = out, job
+        cfg = job.cfg
+        out.mkdir(parents=True, exist_ok=True)
+        self.cfg_dict = config_mod.to_dict(cfg)
+        if not resume:
+            for stale in ("checkpoint.h5", "summary.json", "diagnostics.json"):
+                (out / stale).unlink(missing_ok=True)
+            atomic_write_text(out / "config.json", json.dumps(self.cfg_dict, indent=2))
+        self.writer = RunWriter(out / "run.h5", self.cfg_dict, resume=resume)
+        t = job.sim.t
+        if resume:
+            self.writer.drop_after(t)
+        self.last_out = math.floor(t / cfg.output_interval + 1e-9) if resume else -1
+        self.last_ckpt = math.floor(t / cfg.checkpoint_interval + 1e-9) if resume else 0
+
+    def on_analysis(self, job: CollisionRun) -> None:
+        t, cfg = job.sim.t, job.cfg
+        k = math.floor(t / cfg.output_interval + 1e-9)
+        if k > self.last_out:
+            self.snapshot()
+            self.last_out = k
+        k = math.floor(t / cfg.checkpoint_interval + 1e-9)
+        if k > self.last_ckpt:
+            self.checkpoint()
+            self.last_ckpt = k
+
+    def snapshot(self) -> None:
+        s = self.job.sim.snapshot()
+        self.writer.snapshot(self.job.sim.t, self.job.sim.step, s)
+
+    def checkpoint(self) -> None:
+        pool, meta = self.job.checkpoint()
+        meta["config"] = self.cfg_dict
+        write_checkpoint(self.out / "checkpoint.h5", pool, meta)
+        self.writer.diagnostics(self.job.rows)
+
+    def finish(self, summary: dict) -> None:
+        if self.job.sim.t > self.writer.last_t + 1e-12:
+            self.snapshot()  # the final state
+        self.writer.diagnostics(self.job.rows)
+        self.writer.finish(summary)
+        self.writer.close()
+        atomic_write_text(self.out / "diagnostics.json", _dumps(self.job.rows))
+        atomic_write_text(self.out / "summary.json", _dumps(summary))
+
+
+def _dumps(obj) -> str:
+    return json.dumps(obj, indent=2, default=float)
+
+
+def load_checkpoint(out: Path, **overrides) -> CollisionRun:
+    """The run in ``out`` restored from its checkpoint (config keys in ``overrides`` change,
+    e.g. t_end)."""
+    if not out.is_dir():
+        raise ConfigError(f"resume: no run folder {out}")
+    try:
+        pool, meta = read_checkpoint(out / "checkpoint.h5")
+    except OSError as e:
+        raise ConfigError(str(e)) from None
+    try:
+        cfg = config_mod.make(**{**meta["config"], **overrides})
+    except KeyError:
+        raise ConfigError(f"checkpoint: {out / 'checkpoint.h5'} has no config") from None
+    return CollisionRun(cfg, meta["collision"]["name"], restore=(pool, meta))
+
+
+@contextmanager
+def stop_on_signals():
+    """SIGINT and SIGTERM set a flag; ``check`` (a step callback) raises Interrupted."""
+    got: list[int] = []
+
+    def handler(signum, frame):
+        got.append(signum)
+
+    old = {s: signal.signal(s, handler) for s in SIGNAL_STATUS}
+
+    def check(_sim=None) -> None:
+        if got:
+            raise Interrupted(signal.Signals(got[0]).name)
+
+    check.got = got
+    try:
+        yield check
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
