@@ -124,7 +124,10 @@ def _fail(msg: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parse(list(sys.argv[1:] if argv is None else argv))
+    try:
+        args = _parse(list(sys.argv[1:] if argv is None else argv))
+    except SystemExit as e:  # argparse: --help (0) or a usage error (2, one line printed)
+        return int(e.code or 0)
     try:
         if args.command == "presets":
             from . import presets
@@ -145,6 +148,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(getattr(commands, args.command)(args) or 0)
     except ConfigError as e:
         return _fail(str(e))
+    except OSError as e:  # io.RunFileError: disk full, unwritable folder (not bad input)
+        print(f"taichi-drops: error: {e}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("taichi-drops: interrupted", file=sys.stderr)
         return 130

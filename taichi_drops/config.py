@@ -179,6 +179,12 @@ def _check(cfg: Config) -> None:
     if not (bx > 0 and by > 0):
         raise ConfigError(f"box: both sides must be positive, got {cfg.box!r}")
     support = 2.0 * cfg.h * cfg.st_support * (1.0 + cfg.skin)
+    if cfg.case == "collision":  # the two drops side by side, offset by X across the axis
+        need_x = 1.0 + cfg.delta + cfg.gap
+        need_y = 0.5 * (1.0 + cfg.delta) * (1.0 + cfg.x)
+        if bx <= need_x or by <= need_y:
+            raise ConfigError(f"box: {tuple(cfg.box)} is too small for the drops; need more "
+                              f"than {need_x:.3g} x {need_y:.3g} D")
     if cfg.asr:
         if cfg.asr_gamma_s <= 2.0 * cfg.asr_gamma_m:
             raise ConfigError(f"asr_gamma_s: must exceed 2 asr_gamma_m = {2 * cfg.asr_gamma_m:g}"

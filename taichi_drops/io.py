@@ -70,6 +70,7 @@ class RunWriter:
             s.attrs.update(t=float(t), step=int(step), n=len(arrays["x"]))
             for k in FIELDS:
                 s.create_dataset(NAMES.get(k, k), data=arrays[k])
+            s.create_dataset("index", data=np.arange(len(arrays["x"]), dtype=np.int32))
             self.f.flush()
             self._write_xmf()
         except OSError as e:
@@ -112,7 +113,8 @@ class RunWriter:
         for name, s in self.f["snapshots"].items():
             n = int(s.attrs["n"])
             at = []
-            for k in FIELDS[1:]:
+            for k in FIELDS:  # x again as an attribute: readers that take one geometry
+                # for the whole series (meshio) still get every snapshot's positions
                 key = NAMES.get(k, k)
                 vec = s[key].ndim == 2
                 typ = "NumberType=\"Int\" Precision=\"4\"" if s[key].dtype.kind == "i" else \
@@ -125,7 +127,9 @@ class RunWriter:
             xt = f'NumberType="Float" Precision="{s["x"].dtype.itemsize}"'
             grids.append(
                 f'<Grid Name="t{name}" GridType="Uniform"><Time Value="{s.attrs["t"]:.9g}"/>'
-                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>'
+                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" '
+                f'NodesPerElement="1"><DataItem Dimensions="{n}" NumberType="Int" Precision="4" '
+                f'Format="HDF">{h5}:/snapshots/{name}/index</DataItem></Topology>'
                 f'<Geometry GeometryType="XY"><DataItem Dimensions="{n} 2" {xt} Format="HDF">'
                 f"{h5}:/snapshots/{name}/x</DataItem></Geometry>{''.join(at)}</Grid>")
         text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain><Grid Name="particles" '

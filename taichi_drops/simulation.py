@@ -38,6 +38,9 @@ class Diagnostics:
 class Simulation:
     """One run of a configuration: particles, solver, clock and diagnostics."""
 
+    u_blowup = 50.0  # speed bound [U]; far above any physical speed in these runs
+    rho_dev_bound = 0.5  # |rho/rho0 - 1| bound; weakly compressible runs stay ~1e-2
+
     def __init__(self, cfg: Config, diag_interval: float = 0.05,
                  capacity_factor: float | None = None, relax_iterations: int = 60,
                  restore: tuple[dict[str, np.ndarray], dict] | None = None):
@@ -69,8 +72,6 @@ class Simulation:
         self.diag = Diagnostics(diag_interval)
         self._next_diag = 0.0
         self.wall = 0.0
-        self.u_blowup = 50.0  # speed bound [U]; far above any physical speed in these runs
-        self.rho_dev_bound = 0.5  # |rho/rho0 - 1| bound; weakly compressible runs stay ~1e-2
         if restore is not None:
             meta = restore[1]
             self.state.next_pid[None] = int(meta["next_pid"])
