@@ -148,9 +148,6 @@ def main(argv: list[str] | None = None) -> int:
         return int(getattr(commands, args.command)(args) or 0)
     except ConfigError as e:
         return _fail(str(e))
-    except OSError as e:  # io.RunFileError: disk full, unwritable folder (not bad input)
-        print(f"taichi-drops: error: {e}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("taichi-drops: interrupted", file=sys.stderr)
         return 130
@@ -159,6 +156,9 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as e:  # io.RunFileError: disk full, unwritable folder (not bad input)
+        print(f"taichi-drops: error: {e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -12,11 +12,12 @@ import time
 from pathlib import Path
 
 from . import config as config_mod
-from . import runtime
 from .config import ConfigError
 
 
-def _init(args: argparse.Namespace) -> runtime.Runtime:
+def _init(args: argparse.Namespace):
+    from . import runtime  # imports Taichi (its banner): only once the input is checked
+
     return runtime.init(args.arch, args.fp, args.threads)
 
 
@@ -41,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"max-steps: must be >= 1, got {args.max_steps}")
     name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
-    from .driver import check_out_dir
+    from .io import check_out_dir
 
     check_out_dir(out, config_mod.to_dict(cfg), args.overwrite)
     rt = _init(args)

@@ -24,22 +24,6 @@ from .io import RunWriter, atomic_write_text, read_checkpoint, write_checkpoint
 SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
-def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
-    """Refuse a folder that holds a different run (unless ``overwrite``) or is not a folder."""
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} exists and is not a folder")
-    old = out / "config.json"
-    if old.is_file() and not overwrite:
-        try:
-            same = json.loads(old.read_text()) == json.loads(json.dumps(cfg_dict))
-        except (OSError, ValueError):
-            same = False
-        if not same:
-            raise ConfigError(f"out: {out} already holds a different run; choose another "
-                              "--out, pass --overwrite, or continue it with 'taichi-drops "
-                              "resume'")
-
-
 class RunOutput:
     def __init__(self, out: Path, job: CollisionRun, resume: bool = False):
         self.out, self.job = out, job

@@ -30,6 +30,7 @@ import h5py
 import numpy as np
 
 from . import __version__
+from .config import ConfigError
 
 FIELDS = ("x", "u", "p", "rho", "m", "h", "phase", "tag", "label", "pid")
 NAMES = {"label": "fragment"}  # record field -> name in the file
@@ -136,6 +137,22 @@ class RunWriter:
                 'GridType="Collection" CollectionType="Temporal">\n' + "\n".join(grids) +
                 "\n</Grid></Domain></Xdmf>\n")
         atomic_write_text(self.xmf, text)
+
+
+def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
+    """Refuse a folder that holds a different run (unless ``overwrite``) or is not a folder."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"out: {out} exists and is not a folder")
+    old = out / "config.json"
+    if old.is_file() and not overwrite:
+        try:
+            same = json.loads(old.read_text()) == json.loads(json.dumps(cfg_dict))
+        except (OSError, ValueError):
+            same = False
+        if not same:
+            raise ConfigError(f"out: {out} already holds a different run; choose another "
+                              "--out, pass --overwrite, or continue it with 'taichi-drops "
+                              "resume'")
 
 
 def atomic_write_text(path: Path, text: str) -> None:
