@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0")
     r.add_argument("--quality", choices=("draft", "paper", "custom"), default=None,
                    help="draft (default: 20 per large diameter or 10 per small one, 10 D x 6 D, "
-                   "ASR) or paper (D/40 in 30 D x 20 D, ASR); explicit options win")
+                   "uniform) or paper (D/40 in 30 D x 20 D, ASR); explicit options win")
     r.add_argument("--resolution", type=int, help="particles per large-drop diameter, >= 6")
     r.add_argument("--t-end", type=float, help="end time in units D/U, > 0")
     r.add_argument("--out", default=None, help="output folder (default runs/PRESET)")

@@ -51,7 +51,7 @@ class Config:
                       -10.0, 10.0)
     t_end: float = _f(6.0, "simulated end time [D/U]", 0.0, 1e6, lo_open=True)
     quality: str = _f("draft", "resolution and box when not given: draft (20/D or 10 per small "
-                      "diameter, 10 D x 6 D, ASR) or paper (D/40, 30 D x 20 D, ASR)",
+                      "diameter, 10 D x 6 D, uniform) or paper (D/40, 30 D x 20 D, ASR)",
                       choices=("draft", "paper", "custom"))
     analysis_interval: float = _f(0.05, "time between outcome analyses and diagnostics rows "
                                   "[D/U]", 0.0, 10.0, lo_open=True)
@@ -265,9 +265,11 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
 
 
 QUALITY = {
-    # draft: 20 per large diameter (at least 10 per small one), a 10 D x 6 D box, ASR in the
-    # gas; paper: the paper's D/40 finest spacing in its 30 D x 20 D box, with ASR
-    "draft": dict(resolution=20, box=(10.0, 6.0), asr=True),
+    # draft: 20 per large diameter (at least 10 per small one) in a 10 D x 6 D box at uniform
+    # resolution (the validated reference formulation; ASR's continuity density compresses the
+    # gas film at contact, see the collision issue note); paper: the paper's D/40 finest
+    # spacing in its 30 D x 20 D box, with ASR
+    "draft": dict(resolution=20, box=(10.0, 6.0), asr=False),
     "paper": dict(resolution=40, box=(30.0, 20.0), asr=True),
     "custom": {},
 }

@@ -9,6 +9,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -39,7 +40,9 @@ class Simulation:
     """One run of a configuration: particles, solver, clock and diagnostics."""
 
     u_blowup = 50.0  # speed bound [U]; far above any physical speed in these runs
-    rho_dev_bound = 0.5  # |rho/rho0 - 1| bound; weakly compressible runs stay ~1e-2
+    # |rho/rho0 - 1| bounds: the liquid stays within ~1e-2 (Mach 0.1); the gas, 800 times
+    # lighter at the same sound speed, is squeezed far more in the film between the drops
+    rho_dev_bound: ClassVar[dict[str, float]] = dict(liquid=0.3, gas=10.0)
 
     def __init__(self, cfg: Config, diag_interval: float = 0.05,
                  capacity_factor: float | None = None, relax_iterations: int = 60,
@@ -135,16 +138,17 @@ class Simulation:
         """Stop at once on an unphysical state: the message names time, step, quantity and
         particle count."""
         where = f"at t = {self.t:.4g} (step {self.step}) with {self.n} particles"
-        bad = [k for k in ("u_max", "a_max", "f_max", "rho_dev_max") if not
+        bad = [k for k in ("u_max", "a_max", "f_max", "rho_dev_liquid", "rho_dev_gas") if not
                math.isfinite(info[k])]
         if bad:
             raise BlowUp(f"blow-up {where}: {bad[0]} is {info[bad[0]]}")
         if info["u_max"] > self.u_blowup:
             raise BlowUp(f"blow-up {where}: max speed {info['u_max']:.3g} U exceeds "
                          f"{self.u_blowup:g} U")
-        if info["rho_dev_max"] > self.rho_dev_bound:
-            raise BlowUp(f"blow-up {where}: density departs from its phase's reference by "
-                         f"{info['rho_dev_max']:.3g} (bound {self.rho_dev_bound:g})")
+        for ph, bound in self.rho_dev_bound.items():
+            if info[f"rho_dev_{ph}"] > bound:
+                raise BlowUp(f"blow-up {where}: {ph} density departs from its reference by "
+                             f"{info[f'rho_dev_{ph}']:.3g} (bound {bound:g})")
         if self.state.overflow[None]:
             raise BlowUp(f"particle pool overflow {where}: capacity {self.state.capacity}")
 

@@ -57,7 +57,7 @@ class Solver:
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
         self.shift_c = cfg.shift
         self.shift_tangential = cfg.shift_interface == "tangential"
-        self.stats = [ti.field(float, ()) for _ in range(6)]
+        self.stats = [ti.field(float, ()) for _ in range(7)]
         self.totals = ti.field(float, 8)
 
     # ------------------------------------------------------------------------------------
@@ -320,7 +320,7 @@ class Solver:
     def _reduce_stats(self):
         P = ti.static(self.state.P)
         S = ti.static(self.stats)
-        for k in ti.static(range(6)):
+        for k in ti.static(range(7)):
             S[k][None] = 0.0
         S[3][None] = 1e30
         for i in range(self.state.n_active[None]):  # 0-d targets: thread-local reductions
@@ -329,13 +329,17 @@ class Solver:
             ti.atomic_max(S[2][None], P[i].f.norm())
             ti.atomic_min(S[3][None], P[i].h)
             ti.atomic_max(S[4][None], self.mu(i) / P[i].rho)
-            ti.atomic_max(S[5][None], ti.abs(P[i].rho / P[i].rho0 - 1.0))
+            dev = ti.abs(P[i].rho / P[i].rho0 - 1.0)
+            if P[i].phase == LIQUID:
+                ti.atomic_max(S[5][None], dev)
+            else:
+                ti.atomic_max(S[6][None], dev)
 
     def step_stats(self) -> dict[str, float]:
         self._reduce_stats()
         s = [float(f[None]) for f in self.stats]
         return dict(u_max=s[0], a_max=s[1], f_max=s[2], h_min=s[3], nu_max=s[4],
-                    rho_dev_max=s[5])
+                    rho_dev_liquid=s[5], rho_dev_gas=s[6])
 
     @ti.kernel
     def _reduce_totals(self):
