@@ -2,6 +2,7 @@
 
 taichi-drops [run] --preset NAME ...   a collision from a preset (the default command)
 taichi-drops resume DIR              continue a run from its checkpoint
+taichi-drops render RUN.h5 ...         video or frame strip of a finished run
 taichi-drops validate CASE ...         analytic validation cases (JSON + table)
 taichi-drops bench ...                 particle-steps/s on the square-droplet case
 taichi-drops presets                   list the presets
@@ -15,7 +16,7 @@ import sys
 
 from .config import ConfigError
 
-COMMANDS = ("run", "resume", "validate", "bench", "presets")
+COMMANDS = ("run", "resume", "render", "validate", "bench", "presets")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -65,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time between particle snapshots in run.h5, D/U, > 0 (default 0.1)")
     r.add_argument("--checkpoint-interval", type=float, default=None,
                    help="time between checkpoints, D/U, > 0 (default 1)")
+    r.add_argument("--video", default=None, metavar="FIELDS",
+                   help="after the run, write video.mp4 of these fields side by side "
+                   "(comma-separated: velocity, pressure, phase, drop)")
     r.add_argument("--max-steps", type=int, default=None,
                    help="stop after this many outer steps (smoke tests)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -76,6 +80,24 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("--t-end", type=float, default=None, help="new end time, D/U, > 0")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
     _runtime_args(rs)
+
+    rd = sub.add_parser("render", help="video (mp4, gif) or PNG strip of a run's snapshots")
+    rd.add_argument("run", help="run.h5 or the run's folder")
+    rd.add_argument("--field", default="velocity",
+                    help="velocity, pressure, phase or drop; comma-separated for side-by-side "
+                    "panels (e.g. velocity,pressure); default velocity")
+    rd.add_argument("-o", "--output", default=None,
+                    help="output file: .mp4, .gif, or .png with --strip (default: next to the "
+                    "run, movie-FIELD.mp4)")
+    rd.add_argument("--fps", type=int, default=10, help="frames per second, 1-60 (default 10)")
+    rd.add_argument("--size", default="960x540",
+                    help="frame size WxH in pixels per panel row (default 960x540)")
+    rd.add_argument("--clim", default=None, metavar="LO,HI",
+                    help="colour limits in the field's units (default: from the whole run)")
+    rd.add_argument("--gas", default="faint", choices=("faint", "hide", "show"),
+                    help="how to draw the gas (default faint)")
+    rd.add_argument("--strip", type=int, default=0, metavar="N",
+                    help="one PNG of N evenly spaced frames in a row, 2-20")
 
     v = sub.add_parser("validate", help="run a validation case against its analytic value")
     v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "

@@ -40,6 +40,12 @@ def run(args: argparse.Namespace) -> int:
     cfg = presets.load(args.preset, **over)
     if args.max_steps is not None and args.max_steps < 1:
         raise ConfigError(f"max-steps: must be >= 1, got {args.max_steps}")
+    if args.video:
+        from .render import FIELDS
+
+        bad = [f for f in args.video.split(",") if f.strip() not in FIELDS]
+        if bad:
+            raise ConfigError(f"video: fields must be among {', '.join(FIELDS)}, got {bad[0]!r}")
     name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
     from .io import check_out_dir
@@ -73,6 +79,48 @@ def resume(args: argparse.Namespace) -> int:
     return _drive(job, Path(args.dir), args, resume=True)
 
 
+def render(args: argparse.Namespace) -> int:
+    from . import io
+    from .render import FIELDS, render_run
+
+    fields = [f.strip() for f in args.field.split(",") if f.strip()]
+    for f in fields:
+        if f not in FIELDS:
+            raise ConfigError(f"field: must be one of {', '.join(FIELDS)}, got {f!r}")
+    if not 1 <= args.fps <= 60:
+        raise ConfigError(f"fps: must be in [1, 60], got {args.fps}")
+    try:
+        size = tuple(int(v) for v in args.size.lower().split("x"))
+        assert len(size) == 2 and 64 <= min(size) and max(size) <= 8192
+    except (ValueError, AssertionError):
+        raise ConfigError(f"size: expected WxH with 64 to 8192 pixels, got {args.size!r}") \
+            from None
+    clim = None
+    if args.clim:
+        try:
+            clim = tuple(float(v) for v in args.clim.split(","))
+            assert len(clim) == 2 and clim[1] > clim[0]
+        except (ValueError, AssertionError):
+            raise ConfigError(f"clim: expected LO,HI with HI > LO, got {args.clim!r}") from None
+    if args.strip and not 2 <= args.strip <= 20:
+        raise ConfigError(f"strip: must be in [2, 20], got {args.strip}")
+    try:
+        run = io.open_run(args.run)
+    except OSError as e:
+        raise ConfigError(str(e)) from None
+    if len(run) == 0:
+        raise ConfigError(f"run: {run.path} holds no snapshots")
+    default = f"strip-{'-'.join(fields)}.png" if args.strip else f"movie-{'-'.join(fields)}.mp4"
+    out = Path(args.output) if args.output else run.path.parent / default
+    allowed = (".png",) if args.strip else (".mp4", ".gif")
+    if out.suffix not in allowed:
+        raise ConfigError(f"output: must end in {' or '.join(allowed)}, got {out.name!r}")
+    render_run(run, fields, out, fps=args.fps, size=size, clim=clim, gas=args.gas,
+               strip=args.strip)
+    print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'})")
+    return 0
+
+
 def _drive(job, out: Path, args: argparse.Namespace, resume: bool) -> int:
     """Run ``job`` writing ``out``; signals leave a checkpoint and a resume hint."""
     from .collision import Interrupted
@@ -96,6 +144,13 @@ def _drive(job, out: Path, args: argparse.Namespace, resume: bool) -> int:
     elif status == 0:
         files.checkpoint()
     files.finish(summary)
+    if getattr(args, "video", None) and not status:
+        from . import io
+        from .render import render_run
+
+        fields = [f.strip() for f in args.video.split(",") if f.strip()]
+        path = render_run(io.open_run(out), fields, out / "video.mp4")
+        print(f"video: {path}")
     if status:
         return status
     sat = f", {summary['n_satellites']} satellite(s)" if summary["n_satellites"] else ""

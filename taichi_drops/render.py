@@ -1,0 +1,151 @@
+"""Frames from particle snapshots (pure functions, no window) and videos and strips of a run.
+
+Each particle is drawn as a disc of its own size (diameter sqrt(m/rho), so adaptive resolution
+shows), coloured by one field on a colour scale fixed for the whole run; the gas is drawn faint
+or hidden; the view is framed on the liquid; a colour bar names the quantity and its units,
+and the title gives the preset and the time.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+FIELDS = {  # name -> (label with units, colour map)
+    "velocity": ("|u|  [U]", "viridis"),
+    "pressure": ("p  [rho_L U^2]", "coolwarm"),
+    "phase": ("phase (0 gas, 1 liquid)", "cividis"),
+    "drop": ("drop of origin (0 gas)", "tab10"),
+}
+GAS_MODES = ("faint", "hide", "show")
+
+
+def values(snap: dict[str, np.ndarray], field: str) -> np.ndarray:
+    if field == "velocity":
+        return np.linalg.norm(snap["u"], axis=1)
+    if field == "pressure":
+        return snap["p"]
+    if field == "phase":
+        return snap["phase"].astype(float)
+    if field == "drop":
+        return snap["tag"].astype(float)
+    raise ValueError(f"field: must be one of {', '.join(FIELDS)}, got {field!r}")
+
+
+def run_limits(snaps: Iterable[dict], field: str, liquid_only: bool = True) -> tuple[float, float]:
+    """A colour scale for a whole run: the 1st to 99th percentile of the field over all
+    snapshots (liquid particles only by default, where the picture is)."""
+    if field == "phase":
+        return 0.0, 1.0
+    if field == "drop":
+        return 0.0, 9.0
+    vals = []
+    for s in snaps:
+        v = values(s, field)
+        vals.append(v[s["phase"] == 1] if liquid_only else v)
+    v = np.concatenate(vals)
+    lo, hi = np.percentile(v, [1, 99]) if len(v) else (0.0, 1.0)
+    if field == "velocity":
+        lo = 0.0
+    if field == "pressure":  # symmetric about zero: the sign of p reads at a glance
+        m = max(abs(lo), abs(hi))
+        lo, hi = -m, m
+    return float(lo), float(hi if hi > lo else lo + 1.0)
+
+
+def liquid_view(snaps: Iterable[dict], box: Sequence[float], margin: float = 0.4):
+    """(x0, x1, y0, y1) framing the liquid of every snapshot, with the box's aspect kept."""
+    lo, hi = np.array([np.inf, np.inf]), np.array([-np.inf, -np.inf])
+    for s in snaps:
+        x = s["x"][s["phase"] == 1]
+        if len(x):
+            lo, hi = np.minimum(lo, x.min(0)), np.maximum(hi, x.max(0))
+    if not np.all(np.isfinite(lo)):
+        return 0.0, float(box[0]), 0.0, float(box[1])
+    lo, hi = np.maximum(lo - margin, 0.0), np.minimum(hi + margin, box)
+    return float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])
+
+
+def frame(snap: dict[str, np.ndarray], field: str, clim: tuple[float, float],
+          view: tuple[float, float, float, float], title: str = "", size=(960, 540),
+          gas: str = "faint", dpi: int = 100) -> np.ndarray:
+    """An RGB image (height x width x 3, uint8) of one snapshot coloured by ``field``."""
+    return panels([snap], [field], [clim], view, title, size, gas, dpi)
+
+
+def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[float, float]],
+           view, title: str = "", size=(960, 540), gas: str = "faint",
+           dpi: int = 100) -> np.ndarray:
+    """Side-by-side panels, one per (snapshot, field, colour limits), as one RGB image."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import EllipseCollection
+
+    if gas not in GAS_MODES:
+        raise ValueError(f"gas: must be one of {', '.join(GAS_MODES)}, got {gas!r}")
+    w, h = size
+    fig, axes = plt.subplots(1, len(fields), figsize=(w / dpi, h / dpi), dpi=dpi,
+                             squeeze=False)
+    for ax, snap, field, clim in zip(axes[0], snaps, fields, clims, strict=True):
+        label, cmap = FIELDS[field]
+        v = values(snap, field)
+        d = np.sqrt(snap["m"] / snap["rho"])
+        liq = snap["phase"] == 1
+        norm = matplotlib.colors.Normalize(*clim)
+        layers = [(~liq, 0.12 if gas == "faint" else 1.0), (liq, 1.0)]
+        if gas == "hide":
+            layers = layers[1:]
+        for sel, alpha in layers:
+            ec = EllipseCollection(d[sel], d[sel], np.zeros(sel.sum()), units="xy",
+                                   offsets=snap["x"][sel], offset_transform=ax.transData,
+                                   cmap=cmap, norm=norm, alpha=alpha, linewidths=0)
+            ec.set_array(v[sel])
+            ax.add_collection(ec)
+        ax.set_xlim(view[0], view[1])
+        ax.set_ylim(view[2], view[3])
+        ax.set_aspect("equal")
+        ax.set_xlabel("x  [D]")
+        ax.set_ylabel("y  [D]")
+        sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=ax, label=label, fraction=0.046, pad=0.03)
+    t = snaps[0].get("t")
+    fig.suptitle(f"{title}   t = {t:.2f} D/U" if t is not None else title)
+    fig.tight_layout()
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    plt.close(fig)
+    return img
+
+
+def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 540),
+               clim: tuple[float, float] | None = None, gas: str = "faint",
+               strip: int = 0, title: str | None = None) -> Path:
+    """A video (mp4 or gif by the suffix of ``out``) of every snapshot of ``run`` (an
+    :class:`taichi_drops.io.Run`), one panel per field side by side; or with ``strip = N``
+    one PNG of N evenly spaced frames in a row, like the paper's figures."""
+    import imageio.v2 as imageio
+
+    box = run.config["box"]
+    snaps = list(run)
+    view = liquid_view(snaps, box)
+    clims = [clim or run_limits(snaps, f) for f in fields]
+    title = title if title is not None else run.config.get("description") or ""
+    name = run.outcome.get("preset", "") if run.outcome else ""
+    title = f"{name}: {title}" if name else title
+    if strip:
+        pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
+        imgs = [panels([snaps[k]] * len(fields), fields, clims, view, "", size, gas)
+                for k in pick]
+        imageio.imwrite(out, np.concatenate(imgs, axis=1))
+        return out
+    kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
+    if out.suffix == ".mp4":
+        kw["macro_block_size"] = 1
+    with imageio.get_writer(out, **kw) as wr:
+        for s in snaps:
+            wr.append_data(panels([s] * len(fields), fields, clims, view, title, size, gas))
+    return out
