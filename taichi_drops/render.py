@@ -1,9 +1,9 @@
 """Frames from particle snapshots (pure functions, no window) and videos and strips of a run.
 
-Each particle is drawn as a disc of its own size (diameter sqrt(m/rho), so adaptive resolution
-shows), coloured by one field on a colour scale fixed for the whole run; the gas is drawn faint
-or hidden; the view is framed on the liquid; a colour bar names the quantity and its units,
-and the title gives the preset and the time.
+Each particle is drawn as a disc of its own size (diameter 1.2 sqrt(m/rho), so adaptive
+resolution shows), coloured by one field on a colour scale fixed for the whole run; the gas is
+drawn faint or hidden; the view is framed on the liquid; a colour bar names the quantity and
+its units, and the title gives the preset and the time.
 """
 
 from __future__ import annotations
@@ -76,9 +76,12 @@ def frame(snap: dict[str, np.ndarray], field: str, clim: tuple[float, float],
 
 
 def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[float, float]],
-           view, title: str = "", size=(960, 540), gas: str = "faint",
-           dpi: int = 100) -> np.ndarray:
-    """Side-by-side panels, one per (snapshot, field, colour limits), as one RGB image."""
+           view, title: str = "", size=(960, 540), gas: str = "faint", dpi: int = 100,
+           boxes: list | None = None) -> np.ndarray:
+    """Side-by-side panels, one per (snapshot, field, colour limits), as one RGB image.
+
+    ``boxes``, if a list, receives each panel's (column0, row0, column1, row1) pixel box of
+    the plotted area (row 0 at the top), for mapping data coordinates to pixels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -93,7 +96,7 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     for ax, snap, field, clim in zip(axes[0], snaps, fields, clims, strict=True):
         label, cmap = FIELDS[field]
         v = values(snap, field)
-        d = np.sqrt(snap["m"] / snap["rho"])
+        d = 1.2 * np.sqrt(snap["m"] / snap["rho"])  # a little over the spacing: no gaps
         liq = snap["phase"] == 1
         norm = matplotlib.colors.Normalize(*clim)
         layers = [(~liq, 0.12 if gas == "faint" else 1.0), (liq, 1.0)]
@@ -117,6 +120,11 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     fig.tight_layout()
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+    if boxes is not None:
+        H = img.shape[0]
+        for ax in axes[0]:
+            b = ax.get_window_extent()
+            boxes.append((b.x0, H - b.y1, b.x1, H - b.y0))
     plt.close(fig)
     return img
 
@@ -138,7 +146,9 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
     title = f"{name}: {title}" if name else title
     if strip:
         pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
-        imgs = [panels([snaps[k]] * len(fields), fields, clims, view, "", size, gas)
+        aspect = (view[1] - view[0]) / (view[3] - view[2])  # compact panels: no side margins
+        tile = (int(size[1] * len(fields) * (aspect + 0.45)) // 2 * 2, size[1])
+        imgs = [panels([snaps[k]] * len(fields), fields, clims, view, "", tile, gas)
                 for k in pick]
         imageio.imwrite(out, np.concatenate(imgs, axis=1))
         return out

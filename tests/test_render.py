@@ -1,0 +1,112 @@
+"""Offscreen frames, videos and strips: image assertions that can fail."""
+
+from pathlib import Path
+
+import imageio.v3 as iio
+import matplotlib
+import numpy as np
+import pytest
+
+from taichi_drops import render
+from taichi_drops.io import Run
+
+BOX = (4.0, 3.0)
+DX = 0.05
+
+
+def snapshot(t=0.0, shift=0.0):
+    """Gas lattice with two liquid drops; the left drop slow (|u| 0.1), the right fast (0.9)."""
+    g = np.stack(np.meshgrid(np.arange(0, BOX[0], DX) + DX / 2, np.arange(0, BOX[1], DX) + DX / 2,
+                             indexing="ij"), -1).reshape(-1, 2)
+    c1, c2 = np.array([1.2 + shift, 1.5]), np.array([2.8 - shift, 1.5])
+    in1 = np.linalg.norm(g - c1, axis=1) < 0.5
+    in2 = np.linalg.norm(g - c2, axis=1) < 0.5
+    phase = (in1 | in2).astype(np.int32)
+    u = np.zeros_like(g)
+    u[in1, 0] = 0.1
+    u[in2, 0] = -0.9
+    rho = np.where(phase == 1, 1.0, 0.0012)
+    p = np.where(in1, -0.5, np.where(in2, 0.5, 0.0))
+    return dict(x=g, u=u, p=p, rho=rho, m=rho * DX * DX, phase=phase,
+                tag=np.where(in1, 1, np.where(in2, 2, 0)).astype(np.int32), t=t)
+
+
+def pixel(boxes, view, xy):
+    c0, r0, c1, r1 = boxes[0]
+    col = c0 + (xy[0] - view[0]) / (view[1] - view[0]) * (c1 - c0)
+    row = r1 - (xy[1] - view[2]) / (view[3] - view[2]) * (r1 - r0)
+    return round(row), round(col)
+
+
+def lut_value(rgb, cmap="viridis"):
+    """The colour-map position (0..1) whose colour is nearest to ``rgb``."""
+    table = matplotlib.colormaps[cmap](np.linspace(0, 1, 256))[:, :3] * 255
+    k = np.argmin(((table - np.asarray(rgb, float)) ** 2).sum(1))
+    return k / 255, float(np.sqrt(((table[k] - rgb) ** 2).sum()))
+
+
+def test_drops_are_where_the_drops_are_and_colour_follows_the_field():
+    s = snapshot()
+    view = (0.0, BOX[0], 0.0, BOX[1])
+    boxes = []
+    img = render.panels([s], ["velocity"], [(0.0, 1.0)], view, "test", (800, 500), "hide",
+                        boxes=boxes)
+    assert img.shape == (500, 800, 3) and img.dtype == np.uint8
+    slow = img[pixel(boxes, view, (1.225, 1.525))]
+    fast = img[pixel(boxes, view, (2.825, 1.525))]
+    gas = img[pixel(boxes, view, (2.0, 0.3))]
+    v_slow, e1 = lut_value(slow)
+    v_fast, e2 = lut_value(fast)
+    assert e1 < 12 and e2 < 12  # both drop centres carry colour-map colours
+    assert v_slow == pytest.approx(0.1, abs=0.03) and v_fast == pytest.approx(0.9, abs=0.03)
+    assert np.all(gas > 240)  # hidden gas: background
+
+
+def test_pressure_colour_order_and_colour_bar():
+    s = snapshot()
+    view = (0.0, BOX[0], 0.0, BOX[1])
+    boxes = []
+    img = render.panels([s], ["pressure"], [(-1.0, 1.0)], view, "", (800, 500), "faint",
+                        boxes=boxes)
+    lo, _ = lut_value(img[pixel(boxes, view, (1.225, 1.525))], "coolwarm")
+    hi, _ = lut_value(img[pixel(boxes, view, (2.825, 1.525))], "coolwarm")
+    assert lo < 0.35 < 0.65 < hi  # p = -0.5 blue side, +0.5 red side
+    # colour bar: right of the plot, a column running through the whole colour map
+    c1 = int(boxes[0][2])
+    right = img[:, c1 + 5:, :].reshape(-1, 3)
+    vals = {round(lut_value(px, "coolwarm")[0], 1) for px in right[::7]
+            if lut_value(px, "coolwarm")[1] < 6}
+    assert {0.0, 0.5, 1.0} <= vals
+
+
+def fake_run(n=6):
+    snaps = [snapshot(t=0.1 * k, shift=0.05 * k) for k in range(n)]
+
+    class R(Run):
+        def snapshot(self, k):
+            return snaps[k]
+
+    return R(Path("x.h5"), dict(box=list(BOX), description="two drops"), "0",
+             np.array([s["t"] for s in snaps]), {}, dict(preset="demo"))
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".gif"])
+def test_video_decodes_with_the_frame_count_and_size(tmp_path, suffix):
+    out = render.render_run(fake_run(6), ["velocity", "pressure"], tmp_path / f"m{suffix}",
+                            fps=5, size=(640, 360))
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == 6 and frames.shape[1:3] == (360, 640)
+
+
+def test_strip_holds_n_frames(tmp_path):
+    out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
+                            size=(640, 300))
+    img = iio.imread(out)
+    assert img.shape[0] == 300 and img.shape[1] % 3 == 0 and img.shape[1] >= 3 * 300
+
+
+def test_run_limits_fixed_over_the_run():
+    snaps = [snapshot(shift=0.05 * k) for k in range(3)]
+    lo, hi = render.run_limits(snaps, "pressure")
+    assert lo == -hi and hi == pytest.approx(0.5)
+    assert render.run_limits(snaps, "velocity") == (0.0, pytest.approx(0.9))
