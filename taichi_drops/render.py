@@ -86,7 +86,6 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.collections import EllipseCollection
 
     if gas not in GAS_MODES:
         raise ValueError(f"gas: must be one of {', '.join(GAS_MODES)}, got {gas!r}")
@@ -94,27 +93,11 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     fig, axes = plt.subplots(1, len(fields), figsize=(w / dpi, h / dpi), dpi=dpi,
                              squeeze=False)
     for ax, snap, field, clim in zip(axes[0], snaps, fields, clims, strict=True):
-        label, cmap = FIELDS[field]
-        v = values(snap, field)
-        d = 1.2 * np.sqrt(snap["m"] / snap["rho"])  # a little over the spacing: no gaps
-        liq = snap["phase"] == 1
-        norm = matplotlib.colors.Normalize(*clim)
-        layers = [(~liq, 0.12 if gas == "faint" else 1.0), (liq, 1.0)]
-        if gas == "hide":
-            layers = layers[1:]
-        for sel, alpha in layers:
-            ec = EllipseCollection(d[sel], d[sel], np.zeros(sel.sum()), units="xy",
-                                   offsets=snap["x"][sel], offset_transform=ax.transData,
-                                   cmap=cmap, norm=norm, alpha=alpha, linewidths=0)
-            ec.set_array(v[sel])
-            ax.add_collection(ec)
-        ax.set_xlim(view[0], view[1])
-        ax.set_ylim(view[2], view[3])
-        ax.set_aspect("equal")
+        norm = _draw(ax, snap, field, clim, view, gas)
         ax.set_xlabel("x  [D]")
         ax.set_ylabel("y  [D]")
-        sm = matplotlib.cm.ScalarMappable(norm=norm, cmap=cmap)
-        fig.colorbar(sm, ax=ax, label=label, fraction=0.046, pad=0.03)
+        fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=FIELDS[field][1]), ax=ax,
+                     label=FIELDS[field][0], fraction=0.046, pad=0.03)
     t = snaps[0].get("t")
     fig.suptitle(f"{title}   t = {t:.2f} D/U" if t is not None else title)
     fig.tight_layout()
@@ -125,6 +108,63 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
         for ax in axes[0]:
             b = ax.get_window_extent()
             boxes.append((b.x0, H - b.y1, b.x1, H - b.y0))
+    plt.close(fig)
+    return img
+
+
+def _draw(ax, snap, field, clim, view, gas):
+    """Discs of one snapshot on ``ax``; returns the colour normalisation."""
+    import matplotlib
+    from matplotlib.collections import EllipseCollection
+
+    cmap = FIELDS[field][1]
+    v = values(snap, field)
+    d = 1.2 * np.sqrt(snap["m"] / snap["rho"])  # a little over the spacing: no gaps
+    liq = snap["phase"] == 1
+    norm = matplotlib.colors.Normalize(*clim)
+    layers = [(~liq, 0.12 if gas == "faint" else 1.0), (liq, 1.0)]
+    if gas == "hide":
+        layers = layers[1:]
+    for sel, alpha in layers:
+        ec = EllipseCollection(d[sel], d[sel], np.zeros(sel.sum()), units="xy",
+                               offsets=snap["x"][sel], offset_transform=ax.transData,
+                               cmap=cmap, norm=norm, alpha=alpha, linewidths=0)
+        ec.set_array(v[sel])
+        ax.add_collection(ec)
+    ax.set_xlim(view[0], view[1])
+    ax.set_ylim(view[2], view[3])
+    ax.set_aspect("equal")
+    return norm
+
+
+def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title: str = "",
+                height: int = 300, gas: str = "faint", dpi: int = 100) -> np.ndarray:
+    """The snapshots side by side (one row per field, one colour bar per row), like the
+    paper's figure strips."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    aspect = (view[1] - view[0]) / (view[3] - view[2])
+    rows, cols = len(fields), len(snaps)
+    w = (height - 45) * cols * aspect + 90  # titles take ~45 px of each row; the colour bar 90
+    fig, axes = plt.subplots(rows, cols, figsize=(w / dpi, height * rows / dpi), dpi=dpi,
+                             squeeze=False, layout="constrained")
+    for r, (field, clim) in enumerate(zip(fields, clims, strict=True)):
+        for c, snap in enumerate(snaps):
+            ax = axes[r, c]
+            norm = _draw(ax, snap, field, clim, view, gas)
+            ax.set_xticks([])
+            ax.set_yticks([])
+            if r == 0:
+                ax.set_title(f"t = {snap.get('t', 0.0):.2f}", fontsize=9)
+        fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=FIELDS[field][1]),
+                     ax=list(axes[r]), label=FIELDS[field][0], fraction=0.02, pad=0.01)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)
     return img
 
@@ -146,11 +186,8 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
     title = f"{name}: {title}" if name else title
     if strip:
         pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
-        aspect = (view[1] - view[0]) / (view[3] - view[2])  # compact panels: no side margins
-        tile = (int(size[1] * len(fields) * (aspect + 0.45)) // 2 * 2, size[1])
-        imgs = [panels([snaps[k]] * len(fields), fields, clims, view, "", tile, gas)
-                for k in pick]
-        imageio.imwrite(out, np.concatenate(imgs, axis=1))
+        imageio.imwrite(out, strip_image([snaps[k] for k in pick], fields, clims, view, title,
+                                         size[1], gas))
         return out
     kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
     if out.suffix == ".mp4":
