@@ -66,6 +66,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="time between particle snapshots in run.h5, D/U, > 0 (default 0.1)")
     r.add_argument("--checkpoint-interval", type=float, default=None,
                    help="time between checkpoints, D/U, > 0 (default 1)")
+    r.add_argument("--gui", action="store_true",
+                   help="show the run live in a GGUI window (needs a display and Vulkan; "
+                   "otherwise falls back to video.mp4); keys: space pause, f field, g gas, "
+                   "s screenshot, r restart; sliders for We, x, Delta")
     r.add_argument("--video", default=None, metavar="FIELDS",
                    help="after the run, write video.mp4 of these fields side by side "
                    "(comma-separated: velocity, pressure, phase, drop)")

@@ -53,6 +53,18 @@ def run(args: argparse.Namespace) -> int:
     check_out_dir(out, config_mod.to_dict(cfg), args.overwrite)
     rt = _init(args)
 
+    if args.gui:
+        from . import live
+
+        reason = live.why_not()
+        if not reason:
+            frames = live.run_live(cfg, name, max_frames=args.max_steps, shots=Path("."))
+            print(f"{name}: live window closed after {frames} frames")
+            return 0
+        args.video = args.video or "velocity"
+        print(f"taichi-drops: no live window: {reason}; writing {out}/video.mp4 instead",
+              file=sys.stderr)
+
     from .collision import CollisionRun
 
     job = CollisionRun(cfg, name)

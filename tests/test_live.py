@@ -1,0 +1,75 @@
+"""The GGUI view: offscreen (software Vulkan) against the matplotlib renderer, and a real
+window under xvfb that opens, steps and closes."""
+
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from taichi_drops import live, render
+from taichi_drops.state import ParticleState
+
+from test_render import BOX, lut_value, snapshot
+
+needs_vulkan = pytest.mark.skipif(bool(live.why_not(show_window=False)),
+                                  reason=live.why_not(show_window=False) or "ok")
+
+
+def _state(s):
+    n = len(s["x"])
+    st = ParticleState(n + 8)
+    st.load(dict(x=s["x"], u=s["u"], p=s["p"], m=s["m"], rho=s["rho"],
+                 rho0=np.where(s["phase"] == 1, 1.0, 0.0012), h=np.full(n, 0.065),
+                 phase=s["phase"], tag=s["tag"]))
+    return st
+
+
+@needs_vulkan
+def test_ggui_offscreen_frame_matches_the_renderer():
+    s = snapshot()
+    res = (640, 480)
+    view = live.fitted_view(BOX, res)
+    gg = live.offscreen_frame(_state(s), view, "velocity", (0.0, 1.0), res, gas="hide")
+    assert gg.shape == (480, 640, 3)
+    boxes = []
+    mp = render.panels([s], ["velocity"], [(0.0, 1.0)], view, "", (900, 600), "hide",
+                       boxes=boxes)
+    c0, r0, c1, r1 = (round(v) for v in boxes[0])
+    crop = mp[r0:r1, c0:c1]
+    rows = np.linspace(0, crop.shape[0] - 1, res[1]).round().astype(int)
+    cols = np.linspace(0, crop.shape[1] - 1, res[0]).round().astype(int)
+    crop = crop[rows][:, cols]
+    a, b = gg.min(2) < 200, crop.min(2) < 200  # liquid pixels (gas hidden, white background)
+    iou = (a & b).sum() / (a | b).sum()
+    assert iou > 0.85, iou
+    for xy, v in (((1.225, 1.525), 0.1), ((2.825, 1.525), 0.9)):  # drop colours agree
+        col = round((xy[0] - view[0]) / (view[1] - view[0]) * (res[0] - 1))
+        row = round((1 - (xy[1] - view[2]) / (view[3] - view[2])) * (res[1] - 1))
+        got, err = lut_value(gg[row, col])
+        assert err < 15 and got == pytest.approx(v, abs=0.03)
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None or bool(live.why_not(False)),
+                    reason="needs xvfb-run and Vulkan")
+def test_window_under_xvfb_opens_steps_and_closes(tmp_path):
+    p = subprocess.run(["xvfb-run", "-a", sys.executable, "-m", "taichi_drops", "--preset",
+                        "stretching", "--resolution", "10", "--gui", "--max-steps", "3",
+                        "--quiet", "--threads", "2"], capture_output=True, text=True,
+                       timeout=300, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "live window closed after 3 frames" in p.stdout
+
+
+def test_without_a_display_it_says_so_and_writes_a_video(tmp_path, monkeypatch, capsys):
+    from taichi_drops import cli
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    out = tmp_path / "o"
+    rc = cli.main(["--preset", "stretching", "--resolution", "10", "--gui", "--max-steps", "3",
+                   "--quiet", "--out", str(out), "--threads", "2"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 0 and any("no live window: no display" in e for e in err)
+    assert (out / "video.mp4").is_file()
