@@ -7,11 +7,10 @@ import sys
 
 import numpy as np
 import pytest
+from test_render import BOX, lut_value, snapshot
 
 from taichi_drops import live, render
 from taichi_drops.state import ParticleState
-
-from test_render import BOX, lut_value, snapshot
 
 needs_vulkan = pytest.mark.skipif(bool(live.why_not(show_window=False)),
                                   reason=live.why_not(show_window=False) or "ok")
