@@ -3,6 +3,8 @@
 taichi-drops [run] --preset NAME ...   a collision from a preset (the default command)
 taichi-drops resume DIR              continue a run from its checkpoint
 taichi-drops render RUN.h5 ...         video or frame strip of a finished run
+taichi-drops sweep --we .. --x .. ...  parameter sweep on dask, with the regime map
+taichi-drops regime-map DIR            redraw a sweep's regime map from its results
 taichi-drops validate CASE ...         analytic validation cases (JSON + table)
 taichi-drops bench ...                 particle-steps/s on the square-droplet case
 taichi-drops presets                   list the presets
@@ -16,7 +18,7 @@ import sys
 
 from .config import ConfigError
 
-COMMANDS = ("run", "resume", "render", "validate", "bench", "presets")
+COMMANDS = ("run", "resume", "render", "sweep", "regime-map", "validate", "bench", "presets")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -103,6 +105,35 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("--strip", type=int, default=0, metavar="N",
                     help="one PNG of N evenly spaced frames in a row, 2-20")
 
+    sw = sub.add_parser("sweep", help="a resumable parameter sweep (dask.distributed) and its "
+                        "regime map against Ashgriz-Poo")
+    sw.add_argument("--we", default="3,10,20,30,53,80,120",
+                    help="Weber numbers: a list 3,10,20 or a range start:stop:count; > 0")
+    sw.add_argument("--x", default="0,0.2,0.4,0.6,0.8",
+                    help="impact parameters (list or start:stop:count), in [0, 1)")
+    sw.add_argument("--delta", default="1", help="size ratios (list or range), in (0, 1]")
+    sw.add_argument("--quality", default="draft", choices=("draft", "paper", "custom"),
+                    help="quality level of every case (default draft)")
+    sw.add_argument("--preset", default="stretching",
+                    help="base preset or TOML file whose other keys every case keeps")
+    sw.add_argument("--t-end", type=float, default=None,
+                    help="end time of every case, D/U (default: the preset's)")
+    sw.add_argument("--out", required=True, help="sweep folder (cases, results, regime map)")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="run on an existing Dask cluster (e.g. tcp://host:8786)")
+    sw.add_argument("--workers", type=int, default=None,
+                    help="local workers (default: cores / threads-per-case; 2 on a GPU)")
+    sw.add_argument("--threads-per-case", type=int, default=1,
+                    help="CPU threads of each case's Taichi process (default 1)")
+    sw.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "auto"),
+                    help="Taichi backend of the cases (default cpu)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="config key for every case (repeatable)")
+
+    rm = sub.add_parser("regime-map", help="redraw a sweep's regime map and table")
+    rm.add_argument("dir", help="the sweep folder")
+
     v = sub.add_parser("validate", help="run a validation case against its analytic value")
     v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "
                    "collision or all")
@@ -171,7 +202,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"threads: must be >= 1, got {args.threads}")
         from . import commands
 
-        return int(getattr(commands, args.command)(args) or 0)
+        return int(getattr(commands, args.command.replace("-", "_"))(args) or 0)
     except ConfigError as e:
         return _fail(str(e))
     except KeyboardInterrupt:

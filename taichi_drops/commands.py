@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import itertools
 import json
 import math
 import subprocess
@@ -131,6 +132,110 @@ def render(args: argparse.Namespace) -> int:
                strip=args.strip)
     print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'})")
     return 0
+
+
+def sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from . import presets
+    from . import sweep as sw
+
+    wes = sw.parse_values(args.we, "we", 0.0, 1e6, lo_open=True)
+    xs = sw.parse_values(args.x, "x", 0.0, 1.0, hi_open=True)
+    deltas = sw.parse_values(args.delta, "delta", 0.0, 1.0, lo_open=True)
+    if args.threads_per_case < 1:
+        raise ConfigError(f"threads-per-case: must be >= 1, got {args.threads_per_case}")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"workers: must be >= 1, got {args.workers}")
+    sets = list(args.set)
+    over = config_mod.parse_set(sets)
+    root = Path(args.out)
+    specs = []
+    for we, x, delta in itertools.product(wes, xs, deltas):
+        presets.load(args.preset, we=we, x=x, delta=delta, quality=args.quality,
+                     **({"t_end": args.t_end} if args.t_end else {}), **over)  # check first
+        specs.append(dict(we=we, x=x, delta=delta, preset=args.preset, quality=args.quality,
+                          t_end=args.t_end, sets=sets, threads=args.threads_per_case,
+                          arch=args.arch, dir=str(root / "cases" / sw.case_name(we, x, delta))))
+    root.mkdir(parents=True, exist_ok=True)
+    done = {r["name"] for r in sw.load_rows(root) if r.get("status") == "ok"}
+    todo = [s for s in specs if Path(s["dir"]).name not in done]
+    print(f"sweep: {len(specs)} cases, {len(specs) - len(todo)} already finished, "
+          f"{len(todo)} to run", file=sys.stderr)
+    if todo:
+        _run_sweep(args, todo, os.cpu_count() or 1)
+    rows = [r for r in sw.load_rows(root) if r["name"] in {Path(s["dir"]).name for s in specs}]
+    return _finish_sweep(root, rows)
+
+
+def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+    from rich.progress import (
+        BarColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    from . import sweep as sw
+
+    if args.scheduler:
+        client, cluster = Client(args.scheduler), None
+    else:
+        workers = args.workers or max(1, cores // args.threads_per_case)
+        if args.arch in ("cuda", "auto") and args.workers is None:
+            workers = min(workers, 2)  # cases share one GPU: two at a time keep it busy
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    failed = 0
+    cols = (TextColumn("cases {task.completed}/{task.total}"), BarColumn(),
+            TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
+            TimeRemainingColumn())
+    try:
+        futures = client.map(sw.run_case, todo, pure=False)
+        with Progress(*cols, disable=args.quiet) as prog:
+            task = prog.add_task("sweep", total=len(todo), info="")
+            for k, fut in enumerate(as_completed(futures), start=1):
+                try:
+                    row = fut.result()
+                except Exception as e:  # a worker died: the case counts as failed
+                    row = dict(status="failed", name="?", error=str(e))
+                failed += row["status"] != "ok"
+                running = min(len(todo) - k, len(client.nthreads()))
+                prog.update(task, completed=k, info=f"{row['name']}: {row.get('outcome')} | "
+                            f"running {running}, failed {failed}")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _finish_sweep(root: Path, rows: list[dict]) -> int:
+    from . import sweep as sw
+
+    sw.write_table(root, rows)
+    maps = sw.draw_maps(root, rows) if rows else {}
+    failed = sum(r["status"] != "ok" for r in rows)
+    wall = sum(r["wall_s"] for r in rows)
+    for d, m in maps.items():
+        a = m["agreement"]
+        print(f"Delta {d}: {m['cases']} cases, agreement with Ashgriz-Poo {a['plain']:.0%}, "
+              f"with the boundaries rescaled to 2D {a['rescaled']:.0%}; map {root / m['file']}")
+    print(f"{len(rows)} cases ({failed} failed), case wall time {wall:.0f} s in all; table "
+          f"{root / 'results.csv'}")
+    return 0 if not failed else 1
+
+
+def regime_map(args: argparse.Namespace) -> int:
+    from . import sweep as sw
+
+    root = Path(args.dir)
+    rows = sw.load_rows(root)
+    if not rows:
+        raise ConfigError(f"dir: no finished cases under {root / 'cases'}")
+    return _finish_sweep(root, rows)
 
 
 def _drive(job, out: Path, args: argparse.Namespace, resume: bool) -> int:

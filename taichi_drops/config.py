@@ -185,6 +185,9 @@ def _check(cfg: Config) -> None:
         if bx <= need_x or by <= need_y:
             raise ConfigError(f"box: {tuple(cfg.box)} is too small for the drops; need more "
                               f"than {need_x:.3g} x {need_y:.3g} D")
+        if cfg.gap <= 2.0 * cfg.h:
+            raise ConfigError(f"gap: drops overlap or touch at this resolution; need gap > "
+                              f"{2 * cfg.h:.3g} D (2 h), got {cfg.gap:g}")
     if cfg.asr:
         if cfg.asr_gamma_s <= 2.0 * cfg.asr_gamma_m:
             raise ConfigError(f"asr_gamma_s: must exceed 2 asr_gamma_m = {2 * cfg.asr_gamma_m:g}"

@@ -1,0 +1,119 @@
+"""Parameter sweeps on dask.distributed: one ``taichi-drops run`` process per case.
+
+Each case runs in its own folder ``DIR/cases/<name>`` and is finished when its
+``result.json`` exists (written atomically, last): rerunning the sweep skips finished cases
+and reruns failed or missing ones. A failed case records its error and never stops the others.
+The results table (``results.csv``, ``results.json``) and the regime map (``regime-map.png``,
+``regime-map.json``) are rewritten at the end.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .config import ConfigError
+from .io import atomic_write_text
+
+COLUMNS = ("name", "we", "x", "delta", "outcome", "n_satellites", "n_fragments", "t",
+           "wall_s", "status", "error", "path")
+
+
+def parse_values(text: str, name: str, lo: float, hi: float, lo_open=False,
+                 hi_open=False) -> list[float]:
+    """``3,10,20`` or ``start:stop:count`` (count evenly spaced values, both ends included)."""
+    try:
+        if ":" in text:
+            a, b, n = text.split(":")
+            vals = list(np.linspace(float(a), float(b), int(n)))
+            if int(n) < 1:
+                raise ValueError
+        else:
+            vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ConfigError(f"{name}: expected a list like 3,10,20 or a range start:stop:count, "
+                          f"got {text!r}") from None
+    if not vals:
+        raise ConfigError(f"{name}: no values in {text!r}")
+    for v in vals:
+        bad = (v <= lo if lo_open else v < lo) or (v >= hi if hi_open else v > hi)
+        if bad or not np.isfinite(v):
+            raise ConfigError(f"{name}: each value must be in {'(' if lo_open else '['}{lo:g}, "
+                              f"{hi:g}{')' if hi_open else ']'}, got {v:g}")
+    return [round(v, 6) for v in vals]
+
+
+def case_name(we: float, x: float, delta: float) -> str:
+    return f"we{we:g}_x{x:g}_d{delta:g}"
+
+
+def run_case(spec: dict) -> dict:
+    """Run one case in a subprocess (fresh Taichi runtime); returns its result row."""
+    d = Path(spec["dir"])
+    d.mkdir(parents=True, exist_ok=True)
+    cmd = [sys.executable, "-m", "taichi_drops", "run", "--preset", spec["preset"],
+           "--we", str(spec["we"]), "--x", str(spec["x"]), "--delta", str(spec["delta"]),
+           "--quality", spec["quality"], "--out", str(d / "run"), "--quiet", "--overwrite",
+           "--threads", str(spec["threads"]), "--arch", spec["arch"],
+           *itertools.chain.from_iterable(("--set", s) for s in spec["sets"])]
+    if spec.get("t_end"):
+        cmd += ["--t-end", str(spec["t_end"])]
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    row = dict(name=d.name, we=spec["we"], x=spec["x"], delta=spec["delta"], path=str(d),
+               wall_s=time.perf_counter() - t0)
+    summary = d / "run" / "summary.json"
+    if p.returncode == 0 and summary.is_file():
+        s = json.loads(summary.read_text())
+        row.update(outcome=s["outcome"], n_satellites=s["n_satellites"],
+                   n_fragments=s["n_fragments"], t=s["t"], status="ok", error="")
+    else:
+        tail = (p.stderr.strip().splitlines() or ["no output"])[-1]
+        row.update(outcome="failed", n_satellites=None, n_fragments=None, t=None,
+                   status="failed", error=f"exit {p.returncode}: {tail}")
+    atomic_write_text(d / "result.json", json.dumps(row, indent=2))
+    return row
+
+
+def load_rows(root: Path) -> list[dict]:
+    rows = []
+    for f in sorted((root / "cases").glob("*/result.json")):
+        try:
+            rows.append(json.loads(f.read_text()))
+        except (OSError, ValueError):
+            continue
+    return rows
+
+
+def write_table(root: Path, rows: list[dict]) -> None:
+    rows = sorted(rows, key=lambda r: (r["delta"], r["x"], r["we"]))
+    atomic_write_text(root / "results.json", json.dumps(rows, indent=2))
+    tmp = root / "results.csv.tmp"
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, root / "results.csv")
+
+
+def draw_maps(root: Path, rows: list[dict]) -> dict:
+    """One regime map per size ratio; scores saved to regime-map.json."""
+    from . import regime
+
+    out = {}
+    for delta in sorted({r["delta"] for r in rows}):
+        sel = [r for r in rows if r["delta"] == delta]
+        name = "regime-map.png" if len({r["delta"] for r in rows}) == 1 else \
+            f"regime-map-d{delta:g}.png"
+        res = regime.plot(sel, delta, root / name)
+        out[f"{delta:g}"] = dict(file=name, cases=len(sel), **res)
+    atomic_write_text(root / "regime-map.json", json.dumps(out, indent=2))
+    return out
