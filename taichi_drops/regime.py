@@ -113,7 +113,7 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
                        edgecolors="k" if mk not in "xX" else None, linewidths=0.5)
             counts[outcome] = len(sel)
     scores = dict(plain=agreement(rows, delta, False), rescaled=agreement(rows, delta, True))
-    ax.set_xlim(0, 1)
+    ax.set_xlim(-0.03, 1.0)
     ax.set_ylim(0, we_hi)
     ax.set_xlabel("impact parameter x")
     ax.set_ylabel("Weber number We")
