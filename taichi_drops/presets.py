@@ -46,14 +46,19 @@ def load(name_or_path: str, **overrides) -> Config:
     """A preset by name, or a TOML file by path, with ``overrides`` on top.
 
     Precedence, lowest first: the defaults, the quality level's resolution and box
-    (config.QUALITY; the level from the overrides, the file, or draft), the file, the overrides.
+    (config.QUALITY; the level from the file, or draft), the file, the overrides. A quality
+    level given in ``overrides`` (``--quality paper``) wins over the file's own box and
+    resolution (a preset's draft box is not the paper's).
     """
     data = read_toml(path_of(name_or_path))
-    merged = {**data, **{k.replace("-", "_"): v for k, v in overrides.items()}}
+    over = {k.replace("-", "_"): v for k, v in overrides.items()}
+    merged = {**data, **over}
     quality = str(merged.get("quality", "draft"))
     try:
         delta = float(merged.get("delta", Config().delta))
     except (TypeError, ValueError):
         delta = Config().delta  # make() reports the bad value below
     keys = quality_keys(quality, delta) if 0.0 < delta <= 1.0 else {}
+    if "quality" in over:  # asked for explicitly: the level wins over the file's box etc.
+        return make(**{**data, **keys, **over})
     return make(**{**keys, **merged})
