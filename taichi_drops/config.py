@@ -98,8 +98,9 @@ class Config:
                            "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
-    force_placement: bool = _f(True, "scale each particle's CSF force by r_i/R = 1 - kappa d "
-                               "(the force acts a distance d inside the interface)")
+    force_placement: bool = _f(False, "scale each particle's CSF force by r_i/R = 1 - kappa d "
+                               "(the force acts a distance d inside the interface): Laplace "
+                               "jump +5 % -> +1.7 % at 40/D, but mode-2 period -2.5 % -> +4.7 %")
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
     shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)

@@ -24,7 +24,7 @@ def _frozen(resolution=20, **over):
 
 @pytest.mark.parametrize("resolution", [20, 40])
 def test_interface_curvature_and_total_force(resolution):
-    cfg, s, d = _frozen(resolution)
+    cfg, s, d = _frozen(resolution, force_placement=True)
     r = np.linalg.norm(d, axis=1)
     valid = np.linalg.norm(s["n"], axis=1) > 0
     liq = valid & (s["phase"] == LIQUID)
@@ -32,11 +32,23 @@ def test_interface_curvature_and_total_force(resolution):
     assert s["kappa"][liq].mean() == pytest.approx(2.0, rel=0.10)
     # normals point into the liquid
     assert np.mean(np.sum(s["n"][valid] * d[valid], axis=1) < 0) > 0.95
-    # total inward CSF force equals the circumference times sigma/R: 2 pi sigma
+    # the pressure jump the force implies, the integral of f dr along a ray
+    # (sum m f_r / (2 pi r)), is sigma/R: the force placement r_i/R (surface_tension.py)
+    # took it from +5.3 % (20/D) and +3.0 % (40/D) to -1.1 % and -0.8 %
     fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
+    jump = (fr / (2 * np.pi * np.maximum(r, 1e-12))).sum()
+    assert jump / (cfg.sigma / 0.5) == pytest.approx(1.0, abs=0.02)
+    # the total inward force is 2 pi sigma times r_f/R, r_f where the force acts (< R)
     assert fr.sum() / (2 * np.pi * cfg.sigma) == pytest.approx(1.0, rel=0.10)
     # the density weighting gives the liquid almost all of it
     assert fr[s["phase"] == LIQUID].sum() / fr.sum() > 0.99
+    # without the placement factor (the default) the same jump is biased high by about
+    # 5 % at 20/D and 3 % at 40/D: the force sits inside the interface
+    cfg, s, d = _frozen(resolution)
+    r = np.linalg.norm(d, axis=1)
+    fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
+    bias = (fr / (2 * np.pi * np.maximum(r, 1e-12))).sum() / (cfg.sigma / 0.5) - 1.0
+    assert 0.02 < bias < 0.07
 
 
 def test_interface_distance_sign_and_range():

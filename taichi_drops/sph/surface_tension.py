@@ -92,5 +92,11 @@ def placement(kappa, d):
     at R inflates the jump by R/r_i: +5.3 % at 20/D and +3.0 % at 40/D on a frozen lattice
     (sigma 0.1), a first-order error in h. Scaling the force by r_i/R puts it back where the
     interface is; the same factor holds on the gas side (d < 0, r_j > R).
+
+    Off by default (config ``force_placement``): measured, it brings the static Laplace jump to
+    -0.6 % (20/D, sigma 0.1) and +1.5 to +1.8 % (40/D, sigma 1/3 to 1/30), but the mode-2
+    oscillation period moves from -2.5 % to +4.7 % of theory at 20/D (+5.5 % in the short CI
+    version, past its 5 % tolerance): the dynamics see a force at depth d differently from the
+    static balance, and this factor fixes one at the other's expense.
     """
     return ti.min(ti.max(1.0 - kappa * d, 0.5), 1.5)
