@@ -55,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--we", type=float, help="Weber number rho d_s u^2/sigma, > 0")
     r.add_argument("--x", type=float, help="impact parameter 2X/(d_l+d_s), in [0, 1)")
     r.add_argument("--delta", type=float, help="size ratio d_s/d_l, in (0, 1]")
-    r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0")
+    r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0 (default: "
+                   "from the Ohnesorge number, 3.7e-3)")
     r.add_argument("--quality", choices=("draft", "paper", "custom"), default=None,
                    help="draft (default: 20 per large diameter or 10 per small one, 10 D x 6 D, "
                    "uniform) or paper (D/40 in 30 D x 20 D, ASR); explicit options win")
@@ -76,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="after the run, write video.mp4 of these fields side by side "
                    "(comma-separated: velocity, pressure, phase, drop)")
     r.add_argument("--max-steps", type=int, default=None,
-                   help="stop after this many outer steps (smoke tests)")
+                   help="stop after this many outer steps, >= 1 (smoke tests; with --gui: frames)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     _config_args(r)
     _runtime_args(r)
