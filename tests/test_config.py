@@ -97,3 +97,17 @@ def test_cli_validate_kernel_writes_json(tmp_path):
     rows = json.loads(out.read_text())
     assert rows and all({"measured", "expected", "rel_error", "passed"} <= set(r) for r in rows)
     assert all(r["passed"] for r in rows)
+
+
+def test_quality_levels_and_precedence():
+    draft = presets.load("stretching")
+    assert (draft.quality, draft.resolution, draft.box, draft.asr) == ("draft", 20, (10.0, 6.0),
+                                                                       False)
+    paper = presets.load("stretching", quality="paper")
+    assert (paper.resolution, paper.box, paper.asr) == (40, (30.0, 20.0), True)
+    # a preset's own draft box wins over draft's, but not over an explicit --quality paper
+    assert presets.load("reflexive").box == (10.0, 8.0)
+    assert presets.load("reflexive", quality="paper").box == (30.0, 20.0)
+    # at least 10 particles per small diameter; explicit options win over the level
+    assert presets.load("unequal-quarter").resolution == 40
+    assert presets.load("stretching", quality="paper", resolution=30).resolution == 30
