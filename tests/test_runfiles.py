@@ -129,7 +129,8 @@ def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
 def test_blow_up_stops_names_the_quantity_and_keeps_the_checkpoint(tmp_path, monkeypatch,
                                                                     capsys):
     out = tmp_path / "b"
-    monkeypatch.setattr(Simulation, "u_blowup", 0.6)  # drops start at 0.5 U and speed up
+    # a speed bound the run exceeds once t > 0.12 (drops move at 0.5 U), after a checkpoint
+    monkeypatch.setattr(Simulation, "u_blowup", property(lambda s: 50.0 if s.t < 0.12 else 0.3))
     rc = cli.main([*SMALL, "--t-end", "5", "--checkpoint-interval", "0.05", "--out", str(out),
                    "--threads", "2"])
     err = capsys.readouterr().err
