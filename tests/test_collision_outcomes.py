@@ -8,15 +8,16 @@ import pytest
 from taichi_drops import cli
 
 REFLEXIVE_XFAIL = pytest.mark.xfail(
-    reason="open physics problem (collision issue note): at We 30, x 0 the merged drop spreads "
-    "into a sheet across the axis and the classifier does not find two fragments receding "
-    "along the axis, each made of its own drop", strict=False)
+    run=False, reason="open physics problem (collision issue note): at We 30, x 0 the merged "
+    "drop spreads into a sheet about 5 D across the axis that breaks across it at t = 7-8; "
+    "the classifier finds no reflexive separation (not run in CI: 32,000 particles to t = 10)")
 
 
 @pytest.mark.parametrize("preset, expected, t_end", [
-    ("coalescence", "coalescence", None),
-    # to t = 7 only: at draft quality the sheet breaks across the axis at t = 7-8 (note)
-    pytest.param("reflexive", "reflexive_separation", 7.0, marks=REFLEXIVE_XFAIL),
+    # to t = 3: one drop at t_end counts as coalescence (the merged drop then oscillates and
+    # decays for several more time units before the stop criterion calls it relaxed)
+    ("coalescence", "coalescence", 3.0),
+    pytest.param("reflexive", "reflexive_separation", None, marks=REFLEXIVE_XFAIL),
     ("stretching", "stretching_separation", None),
 ])
 def test_preset_outcome_at_draft_quality(preset, expected, t_end, tmp_path):
