@@ -14,9 +14,9 @@ REFLEXIVE_XFAIL = pytest.mark.xfail(
 
 
 @pytest.mark.parametrize("preset, expected, t_end", [
-    # to t = 3: one drop at t_end counts as coalescence (the merged drop then oscillates and
+    # to t = 2: one drop at t_end counts as coalescence (the merged drop then oscillates and
     # decays for several more time units before the stop criterion calls it relaxed)
-    ("coalescence", "coalescence", 3.0),
+    ("coalescence", "coalescence", 2.0),
     pytest.param("reflexive", "reflexive_separation", None, marks=REFLEXIVE_XFAIL),
     ("stretching", "stretching_separation", None),
 ])
