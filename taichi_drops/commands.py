@@ -314,9 +314,9 @@ def _run_with_progress(job, max_steps: int | None, quiet: bool, check, on_analys
 
 
 def _write_json(path: Path, data) -> None:  # validation and bench results
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=float))
-    tmp.replace(path)
+    from .io import atomic_write_text
+
+    atomic_write_text(path, json.dumps(data, indent=2, default=float))
 
 
 # ---------------------------------------------------------------------------------------------
