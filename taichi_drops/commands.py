@@ -152,9 +152,10 @@ def sweep(args: argparse.Namespace) -> int:
     root = Path(args.out)
     specs = []
     for we, x, delta in itertools.product(wes, xs, deltas):
-        presets.load(args.preset, we=we, x=x, delta=delta, quality=args.quality,
-                     **({"t_end": args.t_end} if args.t_end else {}), **over)  # check first
+        cfg = presets.load(args.preset, we=we, x=x, delta=delta, quality=args.quality,
+                           **({"t_end": args.t_end} if args.t_end else {}), **over)  # check first
         specs.append(dict(we=we, x=x, delta=delta, preset=args.preset, quality=args.quality,
+                          config=config_mod.to_dict(cfg),
                           t_end=args.t_end, sets=sets, threads=args.threads_per_case,
                           arch=args.arch, dir=str(root / "cases" / sw.case_name(we, x, delta))))
     root.mkdir(parents=True, exist_ok=True)

@@ -74,6 +74,10 @@ class Config:
                           lo_open=True)
     cfl_acoustic: float = _f(0.6, "acoustic step dt = cfl_acoustic h / max(c+|u|, c_capillary)",
                              0.0, 2.0, lo_open=True)
+    capillary_dt: str = _f("phases", "acoustic capillary limit: phases (sqrt(2 pi sigma/"
+                           "(rho0_k h)) for each phase; the gas one binds) or mean (Brackbill "
+                           "et al.: only the outer limit, with the two phases' mean density)",
+                           choices=("phases", "mean"))
     skin: float = _f(0.2, "neighbour-cell margin as a fraction of the support 2h", 0.0, 1.0)
     # --- physics terms, selectable by name ----------------------------------------------------
     pressure: str = _f("riemann", "pressure force: Riemann interface pressure (SPHinXsys) or "

@@ -1,8 +1,9 @@
 """Parameter sweeps on dask.distributed: one ``taichi-drops run`` process per case.
 
 Each case runs in its own folder ``DIR/cases/<name>`` and is finished when its
-``result.json`` exists (written atomically, last): rerunning the sweep skips finished cases
-and reruns failed or missing ones. A failed case records its error and never stops the others.
+``result.json`` exists (written atomically, last): rerunning the sweep skips finished cases,
+resumes interrupted ones from their checkpoint (when it holds the same config) and reruns
+failed or missing ones. A failed case records its error and never stops the others.
 The results table (``results.csv``, ``results.json``) and the regime map (``regime-map.png``,
 ``regime-map.json``) are rewritten at the end.
 """
@@ -59,28 +60,45 @@ def run_case(spec: dict) -> dict:
     """Run one case in a subprocess (fresh Taichi runtime); returns its result row."""
     d = Path(spec["dir"])
     d.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "taichi_drops", "run", "--preset", spec["preset"],
-           "--we", str(spec["we"]), "--x", str(spec["x"]), "--delta", str(spec["delta"]),
-           "--quality", spec["quality"], "--out", str(d / "run"), "--quiet", "--overwrite",
-           "--threads", str(spec["threads"]), "--arch", spec["arch"],
-           *itertools.chain.from_iterable(("--set", s) for s in spec["sets"])]
+    runtime = ["--quiet", "--threads", str(spec["threads"]), "--arch", spec["arch"]]
+    fresh = [sys.executable, "-m", "taichi_drops", "run", "--preset", spec["preset"],
+             "--we", str(spec["we"]), "--x", str(spec["x"]), "--delta", str(spec["delta"]),
+             "--quality", spec["quality"], "--out", str(d / "run"), "--overwrite", *runtime,
+             *itertools.chain.from_iterable(("--set", s) for s in spec["sets"])]
     if spec.get("t_end"):
-        cmd += ["--t-end", str(spec["t_end"])]
+        fresh += ["--t-end", str(spec["t_end"])]
+    resumed = _resumable(d / "run", spec.get("config"))
     t0 = time.perf_counter()
-    p = subprocess.run(cmd, capture_output=True, text=True)
+    if resumed:  # an interrupted case (a sweep stopped mid-run) continues from its checkpoint
+        p = subprocess.run([sys.executable, "-m", "taichi_drops", "resume", str(d / "run"),
+                            *runtime], capture_output=True, text=True)
+        resumed = p.returncode != 2  # 2: the checkpoint is unreadable; start afresh
+    if not resumed:
+        p = subprocess.run(fresh, capture_output=True, text=True)
     row = dict(name=d.name, we=spec["we"], x=spec["x"], delta=spec["delta"], path=str(d),
-               wall_s=time.perf_counter() - t0)
+               wall_s=time.perf_counter() - t0, resumed=resumed)
     summary = d / "run" / "summary.json"
     if p.returncode == 0 and summary.is_file():
         s = json.loads(summary.read_text())
         row.update(outcome=s["outcome"], n_satellites=s["n_satellites"],
-                   n_fragments=s["n_fragments"], t=s["t"], status="ok", error="")
+                   n_fragments=s["n_fragments"], t=s["t"], status="ok", error="",
+                   wall_s=s.get("wall_s", row["wall_s"]))  # the run's own, over every part
     else:
         tail = (p.stderr.strip().splitlines() or ["no output"])[-1]
         row.update(outcome="failed", n_satellites=None, n_fragments=None, t=None,
                    status="failed", error=f"exit {p.returncode}: {tail}")
     atomic_write_text(d / "result.json", json.dumps(row, indent=2))
     return row
+
+
+def _resumable(run: Path, cfg: dict | None) -> bool:
+    """The case folder holds a checkpoint of this very config (same inputs, same code keys)."""
+    if cfg is None or not (run / "checkpoint.h5").is_file():
+        return False
+    try:
+        return json.loads((run / "config.json").read_text()) == json.loads(json.dumps(cfg))
+    except (OSError, ValueError):
+        return False
 
 
 def load_rows(root: Path) -> list[dict]:

@@ -16,7 +16,10 @@ def limits(cfg: Config, sigma: float, c: float,
               ("capillary", Brackbill et al., mean density);
     acoustic: dt = cfl_acoustic h / (c + |u|max) ("acoustic") and
               cfl_acoustic h / sqrt(2 pi sigma / (rho0_k h)) for each phase ("capillary-liquid",
-              "capillary-gas": the gas capillary speed usually binds).
+              "capillary-gas": the gas capillary speed usually binds); with
+              capillary_dt = "mean" only the outer capillary limit applies: a capillary wave
+              carries the inertia of both phases, and the CSF acceleration of a gas particle
+              is 2 F / (rho_i + rho_j), the liquid's, not F / rho_G.
     """
     h = stats["h_min"]
     a_max = stats["a_max"] + stats["f_max"]
@@ -29,7 +32,7 @@ def limits(cfg: Config, sigma: float, c: float,
         rho_bar = 0.5 * (1.0 + cfg.rho_gas)
         lim["capillary"] = 0.25 * math.sqrt(rho_bar * h**3 / (2 * math.pi * sigma))
     lim["acoustic"] = cfg.cfl_acoustic * h / (c + stats["u_max"])
-    if sigma > 0:
+    if sigma > 0 and cfg.capillary_dt == "phases":
         for name, rho0 in (("capillary-liquid", 1.0), ("capillary-gas", cfg.rho_gas)):
             lim[name] = cfg.cfl_acoustic * h / math.sqrt(2 * math.pi * sigma / (rho0 * h))
     Dt = min(v for k, v in lim.items() if k in OUTER)

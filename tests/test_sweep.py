@@ -97,3 +97,27 @@ def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
     for name, data in first.items():  # finished cases were not run again
         assert (out / "cases" / name / "result.json").read_bytes() == data
     assert len(json.loads((out / "results.json").read_text())) == 3
+
+
+def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
+    from taichi_drops import config, presets, sweep
+
+    d = tmp_path / "cases" / sweep.case_name(20, 0, 1)
+    base = ["--preset", "stretching", "--we", "20", "--x", "0", "--quality", "custom",
+            "--t-end", "0.15", "--set", "resolution=8", "--set", "gap=0.4"]
+    # a case stopped early (as by a killed sweep) leaves a checkpoint of its config
+    assert cli.main(["run", *base, "--out", str(d / "run"), "--quiet", "--max-steps", "3"]) == 0
+    t_cut = json.loads((d / "run" / "summary.json").read_text())["t"]
+    cfg = presets.load("stretching", we=20, x=0, quality="custom", t_end=0.15, resolution=8,
+                       gap=0.4)
+    spec = dict(we=20, x=0, delta=1, preset="stretching", quality="custom", t_end=0.15,
+                sets=["resolution=8", "gap=0.4"], threads=1, arch="cpu", dir=str(d),
+                config=config.to_dict(cfg))
+    row = sweep.run_case(spec)
+    assert row["status"] == "ok" and row["resumed"], row
+    assert 0 < t_cut < 0.15 and row["t"] >= 0.15 - 1e-9
+    # a different config in the folder is not resumed but run afresh
+    other = dict(spec, config=config.to_dict(presets.load("stretching", we=30, x=0,
+                                                          quality="custom", resolution=8,
+                                                          gap=0.4)))
+    assert not sweep._resumable(d / "run", other["config"])
