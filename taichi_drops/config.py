@@ -76,7 +76,9 @@ class Config:
                              0.0, 2.0, lo_open=True)
     capillary_dt: str = _f("phases", "acoustic capillary limit: phases (sqrt(2 pi sigma/"
                            "(rho0_k h)) for each phase; the gas one binds) or mean (Brackbill "
-                           "et al.: only the outer limit, with the two phases' mean density)",
+                           "et al.: only the outer limit, with the two phases' mean density; "
+                           "measured: no faster in collisions, where the force limit then "
+                           "binds, and momentum drift 1e-2 against 7e-6 at We 53)",
                            choices=("phases", "mean"))
     skin: float = _f(0.2, "neighbour-cell margin as a fraction of the support 2h", 0.0, 1.0)
     # --- physics terms, selectable by name ----------------------------------------------------

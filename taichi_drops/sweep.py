@@ -92,13 +92,17 @@ def run_case(spec: dict) -> dict:
 
 
 def _resumable(run: Path, cfg: dict | None) -> bool:
-    """The case folder holds a checkpoint of this very config (same inputs, same code keys)."""
+    """The case folder holds a checkpoint of this very config. The stored config is read
+    through ``config.make`` first, so keys added since it was written take their defaults."""
+    from . import config
+
     if cfg is None or not (run / "checkpoint.h5").is_file():
         return False
     try:
-        return json.loads((run / "config.json").read_text()) == json.loads(json.dumps(cfg))
-    except (OSError, ValueError):
+        old = config.to_dict(config.make(**json.loads((run / "config.json").read_text())))
+    except (OSError, ValueError):  # ConfigError is a ValueError
         return False
+    return json.loads(json.dumps(old)) == json.loads(json.dumps(cfg))
 
 
 def load_rows(root: Path) -> list[dict]:
