@@ -26,6 +26,9 @@ MARKERS = {  # outcome -> (marker, colour, label)
 }
 
 
+REGIONS = ("coalescence", "reflexive_separation", "stretching_separation")
+
+
 def we_reflexive(x, delta):
     """A&P reflexive boundary (infinite where the effective reflexive energy never suffices)."""
     x, D = np.asarray(x, float), float(delta)
@@ -94,7 +97,7 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.5, 5.2), dpi=120)
+    fig, ax = plt.subplots(figsize=(9.5, 5.2), dpi=120)
     xs = np.linspace(0.0, 0.99, 400)
     we_hi = max([r["we"] for r in rows] + [60.0]) * 1.15
     for rescale, ls in ((False, "-"), (True, "--")):
@@ -104,6 +107,12 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
                 label=f"{tag}: reflexive")
         ax.plot(xs, s * _str_falling(xs, delta), ls, color="tab:green", lw=1.3,
                 label=f"{tag}: stretching")
+    # the regions the 2D-rescaled curves predict, lightly tinted in their outcome's colour
+    gx, gy = np.meshgrid(xs, np.linspace(0.0, we_hi, 300))
+    region = predict(gy, gx, delta, rescale=True)
+    codes = np.select([region == o for o in REGIONS], range(len(REGIONS)))
+    ax.contourf(gx, gy, codes, levels=np.arange(len(REGIONS) + 1) - 0.5, alpha=0.10,
+                colors=[MARKERS[o][1] for o in REGIONS], zorder=0)
     counts = {}
     for outcome, (mk, col, label) in MARKERS.items():
         sel = [r for r in rows if r["outcome"] == outcome]
@@ -112,6 +121,10 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
                        label=f"{label} ({len(sel)})", zorder=3,
                        edgecolors="k" if mk not in "xX" else None, linewidths=0.5)
             counts[outcome] = len(sel)
+    for r in rows:  # satellite count beside the marker
+        if r.get("n_satellites"):
+            ax.annotate(f"+{r['n_satellites']}", (r["x"], r["we"]), xytext=(5, 4),
+                        textcoords="offset points", fontsize=7, zorder=4)
     scores = dict(plain=agreement(rows, delta, False), rescaled=agreement(rows, delta, True))
     ax.set_xlim(-0.03, 1.0)
     ax.set_ylim(0, we_hi)
@@ -119,7 +132,8 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
     ax.set_ylabel("Weber number We")
     ax.set_title(title or f"regime map, Delta = {delta:g}: agreement {scores['plain']:.0%} "
                  f"(A&P), {scores['rescaled']:.0%} (rescaled to 2D)", fontsize=10)
-    ax.legend(fontsize=7, loc="upper right", framealpha=0.9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
+              title="+N: satellites; tint: 2D-rescaled prediction", title_fontsize=6.5)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
