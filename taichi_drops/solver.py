@@ -57,6 +57,8 @@ class Solver:
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
         self.shift_c = cfg.shift
         self.shift_tangential = cfg.shift_interface == "tangential"
+        self.net_fix = self.st_on and cfg.csf_net_force == "remove"
+        self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
         self.stats = [ti.field(float, ()) for _ in range(7)]
         self.totals = ti.field(float, 8)
 
@@ -209,11 +211,30 @@ class Solver:
         for i in range(self.state.n_active[None]):
             P[i].kappa = P[i].aux
 
+    @ti.kernel
+    def remove_net_force(self):
+        """Remove the net CSF force: over a closed interface sigma kappa n integrates to zero
+        (kappa n = dt/ds), but the discrete sum does not where the curvature varies (a merged
+        drop of unequal parents drifts at 0.034 U). The viscous term conserves momentum pairwise,
+        so sum m_i f_i is the CSF's net force F; particle i takes -F m_i |G_i| / sum m |G|."""
+        P = ti.static(self.state.P)
+        for k in range(3):
+            self.net[k] = 0.0
+        for i in range(self.state.n_active[None]):
+            self.net[0] += P[i].m * P[i].f[0]
+            self.net[1] += P[i].m * P[i].f[1]
+            self.net[2] += P[i].m * P[i].gmag
+        for i in range(self.state.n_active[None]):
+            if self.net[2] > 0.0:
+                P[i].f -= P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]])
+
     def update_outer_forces(self) -> None:
         if self.st_on:
             self.colour_gradient()
             self.curvature()
         self.outer_forces()
+        if self.net_fix:
+            self.remove_net_force()
 
     # ------------------------------------------------------------------------------------
     # 3. acoustic level

@@ -61,3 +61,35 @@ def test_interface_distance_sign_and_range():
     t = colour_to_distance_table()
     assert t[0] == pytest.approx(-2.0) and t[-1] == pytest.approx(2.0)
     assert np.all(np.diff(t) > 0)
+
+
+def _snowman(**over):
+    """Frozen lattice of two overlapping drops (R 0.5 and 0.25, centres 0.6 apart): a closed
+    interface whose curvature varies, like a just-merged unequal pair."""
+    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=20, **over)
+    a = initial.particles(cfg)
+    c = np.array(initial.lattice_box(cfg)) / 2 - [0.15, 0.0]
+    liq = (np.linalg.norm(a["x"] - c, axis=1) < 0.5) | \
+        (np.linalg.norm(a["x"] - c - [0.6, 0.0], axis=1) < 0.25)
+    gas = a["m"][a["phase"] != LIQUID][0], a["rho0"][a["phase"] != LIQUID][0]
+    a["phase"] = np.where(liq, LIQUID, 0).astype(np.int32)
+    a["tag"] = liq.astype(np.int32)
+    a["m"] = np.where(liq, cfg.dx**2, gas[0])
+    a["rho0"] = a["rho"] = np.where(liq, 1.0, gas[1])
+    st = ParticleState(len(a["x"]))
+    st.load(a)
+    sol = Solver(cfg, st)
+    sol.grid.rebuild()
+    sol.density_reinit(True)
+    sol.update_outer_forces()
+    s = st.snapshot()
+    return cfg, (s["m"][:, None] * s["f"]).sum(0), np.abs(s["m"][:, None] * s["f"]).sum()
+
+
+def test_net_csf_force_removed_where_the_curvature_varies():
+    # zero in the continuum (the integral of kappa n over a closed curve); the discrete sum
+    # leaves a net force along the axis, which csf_net_force = remove takes out exactly
+    _, net, total = _snowman()
+    assert abs(net[0]) > 1e-3 * total and abs(net[1]) < 1e-9 * total
+    _, net, total = _snowman(csf_net_force="remove")
+    assert np.abs(net).max() < 1e-12 * total
