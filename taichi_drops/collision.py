@@ -44,6 +44,7 @@ class CollisionRun:
         self.stop_reason = ""
         self.error = ""
         self.wall = 0.0
+        self._running_since: float | None = None
         self._t0 = self.sim.solver.totals_dict()
         if restore is not None:
             m = restore[1]["collision"]
@@ -59,8 +60,11 @@ class CollisionRun:
         """Everything :meth:`__init__` needs to continue this run bit for bit."""
         pool, meta = self.sim.checkpoint()
         tr = self.tracker
+        wall = self.wall  # a checkpoint taken mid-run counts the wall time of this run so far
+        if self._running_since is not None:
+            wall += time.perf_counter() - self._running_since
         meta["collision"] = dict(
-            name=self.name, rows=self.rows, t0=self._t0, wall=self.wall,
+            name=self.name, rows=self.rows, t0=self._t0, wall=wall,
             tracker={k: getattr(tr, k) for k in TRACKED},
             outcome=asdict(tr.last) if tr.last is not None else None)
         return pool, meta
@@ -125,7 +129,7 @@ class CollisionRun:
         raise :class:`Interrupted`; ``on_analysis`` after every analysis."""
         cfg, sim = self.cfg, self.sim
         start = sim.step
-        t0 = time.perf_counter()
+        t0 = self._running_since = time.perf_counter()
         iv = cfg.analysis_interval
         try:
             if not self.rows:
@@ -159,6 +163,7 @@ class CollisionRun:
                     self.stop_reason += f" (settled: {self.tracker.settled})"
         finally:
             self.wall += time.perf_counter() - t0
+            self._running_since = None
         return self.outcome
 
     def summary(self) -> dict:

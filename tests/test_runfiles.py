@@ -124,6 +124,10 @@ def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
     run = io.open_run(out)
     assert run.times[-1] == pytest.approx(meta["t"] + 0.1, abs=1e-6)
     assert np.all(np.diff(run.times) > 0)  # snapshots after the checkpoint were replaced
+    # a checkpoint taken mid-run carries the wall time so far; the summary adds the resume's
+    assert meta["collision"]["wall"] > 0.0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["wall_s"] > meta["collision"]["wall"]
 
 
 def test_blow_up_stops_names_the_quantity_and_keeps_the_checkpoint(tmp_path, monkeypatch,
