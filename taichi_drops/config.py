@@ -107,10 +107,11 @@ class Config:
     force_placement: bool = _f(False, "scale each particle's CSF force by r_i/R = 1 - kappa d "
                                "(the force acts a distance d inside the interface): Laplace "
                                "jump +5 % -> +1.7 % at 40/D, but mode-2 period -2.5 % -> +4.7 %")
-    csf_net_force: str = _f("keep", "net CSF force over the whole liquid: keep it, or remove it "
-                            "(spread over interface particles by |grad c|); zero in the "
-                            "continuum, not in the discrete sum where the curvature varies",
-                            choices=("keep", "remove"))
+    csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "
+                            "particles by m |grad c|) or keep it; zero in the continuum, not in "
+                            "the discrete sum where the curvature varies (unequal drops: "
+                            "momentum drift 0.2 of the small drop's with keep)",
+                            choices=("remove", "keep"))
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
     shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)

@@ -89,7 +89,7 @@ def _snowman(**over):
 def test_net_csf_force_removed_where_the_curvature_varies():
     # zero in the continuum (the integral of kappa n over a closed curve); the discrete sum
     # leaves a net force along the axis, which csf_net_force = remove takes out exactly
-    _, net, total = _snowman()
+    _, net, total = _snowman(csf_net_force="keep")
     assert abs(net[0]) > 1e-3 * total and abs(net[1]) < 1e-9 * total
     _, net, total = _snowman(csf_net_force="remove")
     assert np.abs(net).max() < 1e-12 * total
