@@ -19,7 +19,7 @@ import taichi as ti
 from . import config as config_mod
 from .collision import CollisionRun
 from .config import ConfigError
-from .render import FIELDS
+from .render import CATEGORIES, FIELDS, category_limits, colormap
 from .state import LIQUID, ParticleState
 
 FIELD_NAMES = tuple(FIELDS)  # velocity, pressure, phase, drop
@@ -40,8 +40,9 @@ def why_not(show_window: bool = True) -> str:
 
 def limits(cfg, field: str) -> tuple[float, float]:
     """Fixed colour scales for a live run (the data of a whole run is not known yet)."""
-    return {"velocity": (0.0, 1.0), "pressure": (-0.5, 0.5), "phase": (0.0, 1.0),
-            "drop": (0.0, 9.0)}[field]
+    if field in CATEGORIES:
+        return category_limits(field)
+    return {"velocity": (0.0, 1.0), "pressure": (-0.5, 0.5)}[field]
 
 
 @ti.data_oriented
@@ -49,15 +50,13 @@ class LiveView:
     """GGUI vertex fields (position in [0, 1]^2, colour, radius) filled from a pool."""
 
     def __init__(self, state: ParticleState, view: tuple[float, float, float, float]):
-        import matplotlib
-
         self.state = state
         cap = state.capacity
         self.pos = ti.Vector.field(2, ti.f32, cap)
         self.col = ti.Vector.field(3, ti.f32, cap)
         self.rad = ti.field(ti.f32, cap)
         self.luts = ti.Vector.field(3, ti.f32, (len(FIELD_NAMES), 256))
-        table = np.stack([matplotlib.colormaps[FIELDS[f][1]](np.linspace(0, 1, 256))[:, :3]
+        table = np.stack([colormap(f)(np.linspace(0, 1, 256))[:, :3]
                           for f in FIELD_NAMES]).astype(np.float32)
         self.luts.from_numpy(table)
         self.extent = tuple(float(v) for v in view)

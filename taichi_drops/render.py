@@ -16,9 +16,36 @@ import numpy as np
 FIELDS = {  # name -> (label with units, colour map)
     "velocity": ("|u|  [U]", "viridis"),
     "pressure": ("p  [rho_L U^2]", "coolwarm"),
-    "phase": ("phase (0 gas, 1 liquid)", "cividis"),
-    "drop": ("drop of origin (0 gas)", "tab10"),
+    "phase": ("phase", "categorical"),
+    "drop": ("drop of origin", "categorical"),
 }
+CATEGORIES = {  # categorical fields: one (name, colour) per value 0, 1, ...
+    "phase": (("gas", "#c6d3e3"), ("liquid", "tab:blue")),
+    "drop": (("gas", "#c6d3e3"), ("drop 1", "tab:orange"), ("drop 2", "tab:green")),
+}
+
+
+def colormap(field: str):
+    """The field's matplotlib colour map (a listed one, a colour per value, if categorical)."""
+    import matplotlib
+
+    if field in CATEGORIES:
+        return matplotlib.colors.ListedColormap([c for _, c in CATEGORIES[field]])
+    return matplotlib.colormaps[FIELDS[field][1]]
+
+
+def category_limits(field: str) -> tuple[float, float]:
+    """Value k of a categorical field sits in the middle of the k-th colour."""
+    return -0.5, len(CATEGORIES[field]) - 0.5
+
+
+def _colorbar(fig, field: str, norm, **kw) -> None:
+    import matplotlib
+
+    cb = fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=colormap(field)),
+                      label=FIELDS[field][0], **kw)
+    if field in CATEGORIES:
+        cb.set_ticks(range(len(CATEGORIES[field])), labels=[n for n, _ in CATEGORIES[field]])
 GAS_MODES = ("faint", "hide", "show")
 
 
@@ -37,10 +64,8 @@ def values(snap: dict[str, np.ndarray], field: str) -> np.ndarray:
 def run_limits(snaps: Iterable[dict], field: str, liquid_only: bool = True) -> tuple[float, float]:
     """A colour scale for a whole run: the 1st to 99th percentile of the field over all
     snapshots (liquid particles only by default, where the picture is)."""
-    if field == "phase":
-        return 0.0, 1.0
-    if field == "drop":
-        return 0.0, 9.0
+    if field in CATEGORIES:
+        return category_limits(field)
     vals = []
     for s in snaps:
         v = values(s, field)
@@ -96,8 +121,7 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
         norm = _draw(ax, snap, field, clim, view, gas)
         ax.set_xlabel("x  [D]")
         ax.set_ylabel("y  [D]")
-        fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=FIELDS[field][1]), ax=ax,
-                     label=FIELDS[field][0], fraction=0.046, pad=0.03)
+        _colorbar(fig, field, norm, ax=ax, fraction=0.046, pad=0.03)
     t = snaps[0].get("t")
     fig.suptitle(f"{title}   t = {t:.2f} D/U" if t is not None else title)
     fig.tight_layout()
@@ -117,7 +141,7 @@ def _draw(ax, snap, field, clim, view, gas):
     import matplotlib
     from matplotlib.collections import EllipseCollection
 
-    cmap = FIELDS[field][1]
+    cmap = colormap(field)
     v = values(snap, field)
     d = 1.2 * np.sqrt(snap["m"] / snap["rho"])  # a little over the spacing: no gaps
     liq = snap["phase"] == 1
@@ -159,8 +183,7 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
             ax.set_yticks([])
             if r == 0:
                 ax.set_title(f"t = {snap.get('t', 0.0):.2f}", fontsize=9)
-        fig.colorbar(matplotlib.cm.ScalarMappable(norm=norm, cmap=FIELDS[field][1]),
-                     ax=list(axes[r]), label=FIELDS[field][0], fraction=0.02, pad=0.01)
+        _colorbar(fig, field, norm, ax=list(axes[r]), fraction=0.02, pad=0.01)
     if title:
         fig.suptitle(title, fontsize=10)
     fig.canvas.draw()
