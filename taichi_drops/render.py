@@ -19,6 +19,7 @@ FIELDS = {  # name -> (label with units, colour map)
     "phase": ("phase", "categorical"),
     "drop": ("drop of origin", "categorical"),
 }
+GAS_MODES = ("faint", "hide", "show")
 CATEGORIES = {  # categorical fields: one (name, colour) per value 0, 1, ...
     "phase": (("gas", "#c6d3e3"), ("liquid", "tab:blue")),
     "drop": (("gas", "#c6d3e3"), ("drop 1", "tab:orange"), ("drop 2", "tab:green")),
@@ -46,7 +47,6 @@ def _colorbar(fig, field: str, norm, **kw) -> None:
                       label=FIELDS[field][0], **kw)
     if field in CATEGORIES:
         cb.set_ticks(range(len(CATEGORIES[field])), labels=[n for n, _ in CATEGORIES[field]])
-GAS_MODES = ("faint", "hide", "show")
 
 
 def values(snap: dict[str, np.ndarray], field: str) -> np.ndarray:
