@@ -139,17 +139,24 @@ class RunWriter:
         atomic_write_text(self.xmf, text)
 
 
+def holds_run(out: Path, cfg_dict: dict) -> bool:
+    """``out/config.json`` is this config. The stored one is read through ``config.make``,
+    so keys added since it was written take their defaults."""
+    from . import config
+
+    try:
+        old = config.to_dict(config.make(**json.loads((out / "config.json").read_text())))
+    except (OSError, ValueError):  # ConfigError is a ValueError
+        return False
+    return json.loads(json.dumps(old)) == json.loads(json.dumps(cfg_dict))
+
+
 def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
     """Refuse a folder that holds a different run (unless ``overwrite``) or is not a folder."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"out: {out} exists and is not a folder")
-    old = out / "config.json"
-    if old.is_file() and not overwrite:
-        try:
-            same = json.loads(old.read_text()) == json.loads(json.dumps(cfg_dict))
-        except (OSError, ValueError):
-            same = False
-        if not same:
+    if (out / "config.json").is_file() and not overwrite:
+        if not holds_run(out, cfg_dict):
             raise ConfigError(f"out: {out} already holds a different run; choose another "
                               "--out, pass --overwrite, or continue it with 'taichi-drops "
                               "resume'")

@@ -92,17 +92,10 @@ def run_case(spec: dict) -> dict:
 
 
 def _resumable(run: Path, cfg: dict | None) -> bool:
-    """The case folder holds a checkpoint of this very config. The stored config is read
-    through ``config.make`` first, so keys added since it was written take their defaults."""
-    from . import config
+    """The case folder holds a checkpoint of this very config."""
+    from .io import holds_run
 
-    if cfg is None or not (run / "checkpoint.h5").is_file():
-        return False
-    try:
-        old = config.to_dict(config.make(**json.loads((run / "config.json").read_text())))
-    except (OSError, ValueError):  # ConfigError is a ValueError
-        return False
-    return json.loads(json.dumps(old)) == json.loads(json.dumps(cfg))
+    return cfg is not None and (run / "checkpoint.h5").is_file() and holds_run(run, cfg)
 
 
 def load_rows(root: Path) -> list[dict]:

@@ -117,7 +117,5 @@ def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
     assert row["status"] == "ok" and row["resumed"], row
     assert 0 < t_cut < 0.15 and row["t"] >= 0.15 - 1e-9
     # a different config in the folder is not resumed but run afresh
-    other = dict(spec, config=config.to_dict(presets.load("stretching", we=30, x=0,
-                                                          quality="custom", resolution=8,
-                                                          gap=0.4)))
-    assert not sweep._resumable(d / "run", other["config"])
+    other = presets.load("stretching", we=30, x=0, quality="custom", resolution=8, gap=0.4)
+    assert not sweep._resumable(d / "run", config.to_dict(other))
