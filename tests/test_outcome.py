@@ -98,6 +98,16 @@ def test_chain_with_satellites_and_debris():
     assert [r["role"] for r in out.table] == ["main"] * 2 + ["satellite"] * 3
 
 
+def test_shattered_liquid_is_not_coalescence():
+    # ten pieces of 0.1 of a drop each (the satellites preset at 10/D broke like this)
+    parts = [blob((0.8 * k + 0.4, 2.5), 0.16, (0, 0.1 * (k - 4.5)), 1 + k % 2) for k in range(10)]
+    fr = label(*parts)
+    assert len(fr) == 10 and max(f.mass for f in fr) < 0.5 * M_DROP
+    out = classify(fr, M_DROP, touched=True, box=BOX)
+    assert out.outcome == "unsettled" and "shattered" in out.reason
+    assert out.n_satellites == 9
+
+
 def test_bouncing_and_approach():
     apart = label(blob((3, 2.5), 0.5, (-0.3, 0), 1), blob((5, 2.5), 0.5, (0.3, 0), 2))
     assert classify(apart, M_DROP, touched=False, box=BOX).outcome == "bouncing"

@@ -4,8 +4,9 @@ Frame and tags (initial.drop_centres): drop 1 (tag 1, the large one) starts on t
 moving +x, drop 2 on the +x side moving -x; the impact offset is across the axis (y).
 
 Main fragments are the largest one and, if it holds at least ``major`` of the small drop's
-mass, the second largest. Fragments of fewer than ``min_n`` particles are debris (shed single
-particles, reported by mass); every other fragment is a satellite.
+mass, the second largest. Liquid whose largest fragment holds less than that has shattered:
+``unsettled``, never coalescence. Fragments of fewer than ``min_n`` particles are debris
+(shed single particles, reported by mass); every other fragment is a satellite.
 
 With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A - x_B:
   - receding means s.v > 0;
@@ -70,6 +71,11 @@ def classify(frags: list[Fragment], m_small: float, touched: bool,
     n_sat = len(real) - len(main)
     rows = [dict(role="main" if k < len(main) else "satellite", **f.row())
             for k, f in enumerate(real)]
+    if main[0].mass < major * m_small:
+        # many small pieces and none as large as half the small drop: not a coalescence
+        return Outcome("unsettled", len(real), n_sat, debris, 0.0, False,
+                       f"shattered: the largest fragment holds {main[0].mass / m_small:.2f} "
+                       f"of the small drop (a main fragment needs {major:g})", rows)
     if len(main) == 1:
         f = main[0]
         exch = min(f.composition.get(1, 0.0), f.composition.get(2, 0.0))
