@@ -69,6 +69,12 @@ class ParticleState:
     def n(self) -> int:
         return int(self.n_active[None])
 
+    @ti.kernel
+    def scale_velocity(self, factor: float):
+        """u <- factor u for every live particle (damped relaxation of validation runs)."""
+        for i in range(self.n_active[None]):
+            self.P[i].u *= factor
+
     # --- host <-> device ------------------------------------------------------------------
     def load(self, arrays: dict[str, np.ndarray]) -> None:
         """Replace the pool contents with ``arrays`` (one entry per record field or a subset)."""

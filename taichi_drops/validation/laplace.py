@@ -3,6 +3,15 @@
 Both phases start on one lattice at rest; the jump builds up over about 2 time units, so the
 average is taken over [t_avg, t_end]. Spurious currents are reported as the time average of
 max|u| over liquid particles in units of the capillary speed sqrt(sigma/(rho_L R)).
+
+Damped start (``damp_until``, default 1.5): switching the CSF on at p = 0 rings the drop's
+acoustic breathing mode, which the weak dissipation hardly damps. Undamped, the instantaneous
+jump swings with a standard deviation of 24 % (20/D) to 40 % (40/D) of sigma/R through the
+averaging window, and the window mean moves by tenths of a percent with the window. Halving
+every velocity each ``sample`` until ``damp_until`` relaxes the drop to its static
+equilibrium (which velocity damping cannot move: it holds at u = 0); the jump and the
+spurious currents are then measured undamped over [t_avg, t_end]. Measured, 20/D sigma 0.1,
+t in [2, 4]: undamped +5.76 % (std 0.24), damped +5.46 % (std 0.005).
 """
 
 from __future__ import annotations
@@ -22,12 +31,15 @@ R = 0.5
 
 
 def measure(sigma: float, resolution: int, t_end: float = 6.0, t_avg: float = 2.0,
-            sample: float = 0.02, **overrides) -> dict[str, float]:
+            sample: float = 0.02, damp_until: float = 1.5, **overrides) -> dict[str, float]:
     cfg = config.make(case="drop", we=1.0 / sigma, re=overrides.pop("re", 1000.0),
                       box=overrides.pop("box", (3.0, 3.0)), resolution=resolution,
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
     box = lattice_box(cfg)
+    for ts in np.arange(sample, min(damp_until, t_avg) + 1e-9, sample):
+        sim.advance(ts)
+        sim.state.scale_velocity(0.5)  # damped start: see the module docstring
     jumps, umax, urms = [], [], []
     for ts in np.arange(t_avg, t_end + 1e-9, sample):
         sim.advance(ts)
