@@ -88,9 +88,11 @@ class Config:
                           "paper's Monaghan artificial viscosity (eqs. 17-18)",
                           choices=("riemann", "monaghan", "none"))
     density: str = _f("auto", "density: re-initialised by kernel sum every outer step (volume "
-                      "weighted), or continuity only; auto: reinit at uniform resolution, "
-                      "continuity with asr (measured in the ASR issue note)",
-                      choices=("auto", "reinit", "continuity"))
+                      "weighted) in both phases (reinit), in the gas only with the liquid by "
+                      "continuity (reinit-gas), or continuity only; auto: reinit-gas at uniform "
+                      "resolution, continuity with asr (measured in the issue notes: the "
+                      "liquid's kernel-sum pressure noise tore the We 30 sheet)",
+                      choices=("auto", "reinit", "reinit-gas", "continuity"))
     density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
                                  "equation: all pairs (SPHinXsys), same-phase pairs, or none",
                                  choices=("all", "same-phase", "none"))
@@ -118,6 +120,8 @@ class Config:
     shift_interface: str = _f("full", "position shift of interface particles: full, or "
                               "tangential (normal component removed)",
                               choices=("full", "tangential"))
+    artificial_stress: float = _f(0.0, "Monaghan (2000) artificial stress epsilon for same-phase "
+                                  "pairs in tension (0: off; 0.2 in Monaghan's tests)", 0.0, 1.0)
     alpha_liquid: float = _f(0.01, "Monaghan alpha, liquid pairs (paper)", 0.0, 10.0)
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)

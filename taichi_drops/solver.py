@@ -33,6 +33,8 @@ class Solver:
         self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin)
         self.c = cfg.c_sound
+        self.astress = float(cfg.artificial_stress)  # Monaghan (2000) epsilon; 0: off
+        self.hf = float(cfg.h_factor)
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
         self.mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
@@ -44,7 +46,14 @@ class Solver:
         # with ASR the kernel sum of the banded gas reflects the mix of particle sizes left by
         # splits and merges; re-initialising turns it into pressure that the position shift keeps
         # re-creating (a static drop's liquid max|u| 0.18 against 0.04 sqrt(sigma/rho R))
-        self.reinit = cfg.density == "reinit" or (cfg.density == "auto" and not cfg.asr)
+        # 0: continuity only; 1: re-initialise both phases; 2: the gas only, the liquid by
+        # continuity. The liquid's kernel sum turns lattice disorder into pressure noise
+        # (+-0.3-0.6 rho_L U^2 at c = 10 in the We 30 collision, against sigma/R ~ 0.13) that
+        # tore its sheet (debris 2.5 % at t = 6, 0.8 % with 2); the gas film between the drops
+        # needs the re-anchoring (continuity there: gas density 10x at contact, blow-up).
+        density = cfg.density if cfg.density != "auto" else (
+            "continuity" if cfg.asr else "reinit-gas")
+        self.reinit = {"continuity": 0, "reinit": 1, "reinit-gas": 2}[density]
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"
@@ -84,9 +93,10 @@ class Solver:
 
     @ti.kernel
     def density_reinit(self, reinit: ti.template()):
-        """Interface flag (another phase in the cells within 2 st_support h) and, if ``reinit``,
-        the volume-weighted density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0,
-        sigma_0 the lattice sum at the particle's own h / sqrt(V0)."""
+        """Interface flag (another phase in the cells within 2 st_support h) and, for
+        ``reinit`` 1 (both phases) or 2 (the gas only), the volume-weighted density
+        re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0, sigma_0 the lattice sum at
+        the particle's own h / sqrt(V0)."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             P[i].near = self.grid.other_phase_near(i, self.hs)
@@ -95,9 +105,13 @@ class Solver:
                 self.grid.for_each(i, self._t_reinit, s)
                 ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
                 P[i].aux = P[i].rho0 * s / sigma0(self.s0, ratio)
-        if ti.static(reinit):
+        if ti.static(reinit == 1):
             for i in range(self.state.n_active[None]):
                 P[i].rho = P[i].aux
+        if ti.static(reinit == 2):
+            for i in range(self.state.n_active[None]):
+                if P[i].phase != LIQUID:
+                    P[i].rho = P[i].aux
 
     # ------------------------------------------------------------------------------------
     # 2. outer-level forces: surface tension and viscosity
@@ -259,6 +273,10 @@ class Solver:
             same = P[i].phase == P[j].phase
             pij = pressure.pair_pressure(P[i].p, P[j].p, P[i].rho, P[j].rho, Zi, Zj, same,
                                          self.riemann_p)
+            if ti.static(self.astress > 0.0):
+                if same:
+                    pij += pressure.artificial_stress(P[i].p, P[j].p, r, P[i].h, P[j].h,
+                                                      self.hf, self.astress)
             ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i below
             uij = P[i].u - P[j].u
             if ti.static(self.diss == 1):
