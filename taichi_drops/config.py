@@ -120,8 +120,6 @@ class Config:
     shift_interface: str = _f("full", "position shift of interface particles: full, or "
                               "tangential (normal component removed)",
                               choices=("full", "tangential"))
-    artificial_stress: float = _f(0.0, "Monaghan (2000) artificial stress epsilon for same-phase "
-                                  "pairs in tension (0: off; 0.2 in Monaghan's tests)", 0.0, 1.0)
     alpha_liquid: float = _f(0.01, "Monaghan alpha, liquid pairs (paper)", 0.0, 10.0)
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)

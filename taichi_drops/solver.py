@@ -33,8 +33,6 @@ class Solver:
         self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin)
         self.c = cfg.c_sound
-        self.astress = float(cfg.artificial_stress)  # Monaghan (2000) epsilon; 0: off
-        self.hf = float(cfg.h_factor)
         self.sigma = cfg.sigma
         self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
         self.mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
@@ -273,10 +271,6 @@ class Solver:
             same = P[i].phase == P[j].phase
             pij = pressure.pair_pressure(P[i].p, P[j].p, P[i].rho, P[j].rho, Zi, Zj, same,
                                          self.riemann_p)
-            if ti.static(self.astress > 0.0):
-                if same:
-                    pij += pressure.artificial_stress(P[i].p, P[j].p, r, P[i].h, P[j].h,
-                                                      self.hf, self.astress)
             ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i below
             uij = P[i].u - P[j].u
             if ti.static(self.diss == 1):

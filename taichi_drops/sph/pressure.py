@@ -6,8 +6,6 @@ it is antisymmetric in (i, j), so linear momentum is conserved to round-off.
 
 import taichi as ti
 
-from .kernel import w_bar
-
 
 @ti.func
 def pair_pressure(pi, pj, rhoi, rhoj, Zi, Zj, same, riemann: ti.template()):
@@ -48,15 +46,3 @@ def monaghan_pi(uij, d, r, hi, hj, rhoi, rhoj, c, alpha, beta):
         mu = (hi + hj) * vr / (2.0 * (r * r + 0.01 * hbar * hbar))
         out = (-alpha * 2.0 * c * mu + 2.0 * beta * mu * mu) / (rhoi + rhoj)
     return out
-
-
-@ti.func
-def artificial_stress(pi, pj, r, hi, hj, h_factor, eps):
-    """Monaghan (2000) artificial stress in the pressure-sum form of P_ij (same-phase pairs).
-
-    eps (|p_i|_- + |p_j|_-) f^4, f = W(r)/W(dx), dx = h/h_factor the particle spacing and
-    |p|_- the tension part of p: a short-range repulsion where p < 0 against the tensile
-    instability (pairing, voids that the other phase fills).
-    """
-    f = w_bar(r, hi, hj) / w_bar(0.5 * (hi + hj) / h_factor, hi, hj)
-    return eps * (ti.max(-pi, 0.0) + ti.max(-pj, 0.0)) * f * f * f * f
