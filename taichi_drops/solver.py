@@ -99,16 +99,14 @@ class Solver:
         for i in range(self.state.n_active[None]):
             P[i].near = self.grid.other_phase_near(i, self.hs)
             if ti.static(reinit):
-                s = 0.0
-                self.grid.for_each(i, self._t_reinit, s)
-                ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
-                P[i].aux = P[i].rho0 * s / sigma0(self.s0, ratio)
-        if ti.static(reinit == 1):
+                if ti.static(reinit == 1) or P[i].phase != LIQUID:  # 2: liquid by continuity
+                    s = 0.0
+                    self.grid.for_each(i, self._t_reinit, s)
+                    ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
+                    P[i].aux = P[i].rho0 * s / sigma0(self.s0, ratio)
+        if ti.static(reinit):
             for i in range(self.state.n_active[None]):
-                P[i].rho = P[i].aux
-        if ti.static(reinit == 2):
-            for i in range(self.state.n_active[None]):
-                if P[i].phase != LIQUID:
+                if ti.static(reinit == 1) or P[i].phase != LIQUID:
                     P[i].rho = P[i].aux
 
     # ------------------------------------------------------------------------------------
