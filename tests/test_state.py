@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from taichi_drops import config, initial
+from taichi_drops.solver import Solver
 from taichi_drops.sph.neighbors import CellGrid
-from taichi_drops.state import ParticleState
+from taichi_drops.state import LIQUID, ParticleState
 
 
 def _pool(extra=10):
@@ -55,3 +56,26 @@ def test_collision_setup_centre_of_mass_frame():
     u2 = arr["u"][arr["tag"] == 2].mean(0)
     assert np.isclose(np.linalg.norm(u1 - u2), 1.0)
     assert liq.sum() > 0
+
+
+def test_reinit_gas_resets_the_gas_density_and_keeps_the_liquid_one():
+    """density = reinit-gas (the uniform default): the kernel sum re-anchors the gas only; the
+    liquid keeps the density its continuity equation gave it."""
+    cfg = config.make(case="drop", we=10, re=1000, box=(2.0, 2.0), resolution=12)
+    arrays = initial.particles(cfg)
+    liq = arrays["phase"] == LIQUID
+    rho = arrays["rho"].copy()
+    rho *= np.where(liq, 1.01, 1.05)  # both phases off their kernel-sum density
+    reference = {}
+    for mode, code in (("reinit-gas", 2), ("reinit", 1)):
+        st = ParticleState(len(rho))
+        st.load({**arrays, "rho": rho})
+        sol = Solver(config.make(cfg, density=mode), st)
+        sol.grid.rebuild()
+        sol.density_reinit(code)
+        snap = st.snapshot(("rho", "pid"))  # the rebuild reorders the pool
+        reference[mode] = snap["rho"][np.argsort(snap["pid"])]
+    summed = reference["reinit"]  # both phases re-initialised
+    assert np.array_equal(reference["reinit-gas"][liq], rho[liq])
+    assert np.array_equal(reference["reinit-gas"][~liq], summed[~liq])
+    assert np.abs(summed[~liq] / rho[~liq] - 1).max() > 0.01  # the gas did move back
