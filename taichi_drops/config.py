@@ -104,11 +104,13 @@ class Config:
                         choices=("volume", "hu-adams"))
     st_support: float = _f(1.5, "smoothing length of the normal and curvature passes, in units "
                            "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
+    curvature_operator: str = _f("corrected", "divergence of the normals: corrected (full "
+                                 "correction matrix, exact for linear n) or trace (Adami's "
+                                 "scalar renormalisation, biased high where the valid "
+                                 "neighbours are cut off across the interface band)",
+                                 choices=("corrected", "trace"))
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
-    force_placement: bool = _f(False, "scale each particle's CSF force by r_i/R = 1 - kappa d "
-                               "(the force acts a distance d inside the interface): Laplace "
-                               "jump +5 % -> +1.7 % at 40/D, but mode-2 period -2.5 % -> +4.7 %")
     csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "
                             "particles by m |grad c|) or keep it; zero in the continuum, not in "
                             "the discrete sum where the curvature varies (unequal drops: "

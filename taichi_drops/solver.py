@@ -58,7 +58,7 @@ class Solver:
         self.smooth = bool(cfg.curvature_smoothing)
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
-        self.placement = bool(cfg.force_placement)
+        self.corrected = cfg.curvature_operator == "corrected"
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
@@ -151,8 +151,7 @@ class Solver:
         P = ti.static(self.state.P)
         if r > 0.0 and P[j].n.norm_sqr() > 0.0:
             grad = dw_bar(r, self.hs * P[i].h, self.hs * P[j].h) / r * d
-            num, den = surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.vol(j))
-            ret += ti.Vector([num, den])
+            ret += surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.vol(j))
 
     @ti.kernel
     def curvature(self):
@@ -160,10 +159,10 @@ class Solver:
         for i in range(self.state.n_active[None]):
             P[i].kappa = 0.0
             if P[i].n.norm_sqr() > 0.0:
-                nd = ti.Vector([0.0, 0.0])
+                nd = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
                 self.grid.for_each_within(i, self.hs, self._t_curv, nd)
-                if nd[1] < 0.0:
-                    k = -2.0 * nd[0] / nd[1]
+                k, ok = surface_tension.curvature_from_terms(nd, self.corrected)
+                if ok:
                     if ti.static(self.mapping):
                         k = surface_tension.to_interface(k, P[i].dist)
                     P[i].kappa = k
@@ -214,8 +213,6 @@ class Solver:
                 if P[i].gmag > 0.0 and acc[5] > 0.0:
                     kappa = acc[4] / acc[5]
             P[i].aux = kappa
-            if ti.static(self.placement):
-                kappa *= surface_tension.placement(kappa, P[i].dist)
             st = self.sigma * kappa / self.vol(i) * ti.Vector([acc[0], acc[1]])
             P[i].f = st + ti.Vector([acc[2], acc[3]])
         for i in range(self.state.n_active[None]):

@@ -24,31 +24,52 @@ def _frozen(resolution=20, **over):
 
 @pytest.mark.parametrize("resolution", [20, 40])
 def test_interface_curvature_and_total_force(resolution):
-    cfg, s, d = _frozen(resolution, force_placement=True)
+    cfg, s, d = _frozen(resolution)
     r = np.linalg.norm(d, axis=1)
     valid = np.linalg.norm(s["n"], axis=1) > 0
     liq = valid & (s["phase"] == LIQUID)
     # curvature mapped to the interface: 1/R = 2 on the liquid side, where the force acts
+    # (the staircase of the square lattice scatters it; the relaxed drop is the validate case)
     assert s["kappa"][liq].mean() == pytest.approx(2.0, rel=0.10)
     # normals point into the liquid
     assert np.mean(np.sum(s["n"][valid] * d[valid], axis=1) < 0) > 0.95
-    # the pressure jump the force implies, the integral of f dr along a ray
-    # (sum m f_r / (2 pi r)), is sigma/R: the force placement r_i/R (surface_tension.py)
-    # took it from +5.3 % (20/D) and +3.0 % (40/D) to -1.1 % and -0.8 %
+    # the total inward force is 2 pi sigma
     fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
-    jump = (fr / (2 * np.pi * np.maximum(r, 1e-12))).sum()
-    assert jump / (cfg.sigma / 0.5) == pytest.approx(1.0, abs=0.02)
-    # the total inward force is 2 pi sigma times r_f/R, r_f where the force acts (< R)
     assert fr.sum() / (2 * np.pi * cfg.sigma) == pytest.approx(1.0, rel=0.10)
     # the density weighting gives the liquid almost all of it
     assert fr[s["phase"] == LIQUID].sum() / fr.sum() > 0.99
-    # without the placement factor (the default) the same jump is biased high by about
-    # 5 % at 20/D and 3 % at 40/D: the force sits inside the interface
-    cfg, s, d = _frozen(resolution)
+
+
+def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
+    """kappa r on the two layers beside the interface when the normals are a circle's exact
+    ones (-x/|x|), over the valid-normal band the colour gradient gives (mapping off)."""
+    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution,
+                      curvature_operator=operator, curvature_mapping=False)
+    st = ParticleState(len(initial.particles(cfg)["x"]))
+    st.load(initial.particles(cfg))
+    sol = Solver(cfg, st)
+    sol.grid.rebuild()
+    sol.density_reinit(1)
+    sol.colour_gradient()
+    s = st.snapshot()
+    d = s["x"] - np.array(initial.lattice_box(cfg)) / 2
     r = np.linalg.norm(d, axis=1)
-    fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
-    bias = (fr / (2 * np.pi * np.maximum(r, 1e-12))).sum() / (cfg.sigma / 0.5) - 1.0
-    assert 0.02 < bias < 0.07
+    valid = np.linalg.norm(s["n"], axis=1) > 0
+    s["n"][valid] = -d[valid] / r[valid, None]
+    st.load(s)
+    sol.curvature()
+    near = valid & (np.abs(r - 0.5) < 1.5 * cfg.dx)
+    return st.snapshot(("kappa",))["kappa"][near] * r[near]
+
+
+@pytest.mark.parametrize("resolution", [20, 40])
+def test_corrected_divergence_is_exact_in_the_cut_off_band(resolution):
+    # div(-x/|x|) = -1/r, so kappa r = 1. The valid neighbours stop across the band, and the
+    # trace renormalisation reads 1.058 (20/D) and 1.056 (40/D): the Laplace jump's old +5 %.
+    # The correction matrix: 1.0057 and 1.0003.
+    kr = _radial_normals_divergence("corrected", resolution)
+    assert abs(kr.mean() - 1.0) < 0.01 and kr.std() < 0.02
+    assert _radial_normals_divergence("trace", resolution).mean() > 1.03
 
 
 def test_interface_distance_sign_and_range():

@@ -3,8 +3,9 @@
 F = sigma kappa grad c with kappa = -div(n), n = grad c / |grad c| pointing into the liquid.
 Three passes over the neighbours:
   1. colour gradient G_i (normals only, volume weighted, difference form);
-  2. curvature by Adami's reproducing divergence over pairs with valid normals, then smoothed
-     toward interface values with |G| weights (METHOD §0.2);
+  2. curvature: the divergence of the normals over pairs with valid normals, with the full
+     correction matrix (:func:`curvature_from_terms`; METHOD §0.2 had Adami's scalar
+     renormalisation), then smoothed toward interface values with |G| weights (METHOD §0.2);
   3. density-weighted force: the liquid takes almost all of it.
 
 Curvature mapped to the interface (an improvement on METHOD §0.2, measured in the issue note):
@@ -12,6 +13,13 @@ the divergence of the normal field at a particle a distance d inside the interfa
 1/r, not the interface's 1/R, and the density-weighted force acts on the liquid side, so the
 Laplace jump came out ~10 % high. kappa <- kappa / (1 + kappa d) moves each particle's value to
 the interface; d comes from the Shepard-smoothed colour through the planar kernel profile.
+
+What sets the static pressure jump: the density-weighted force on a liquid particle i is
+-2 sigma kappa_i V_i sum_gas V_j grad W, the cross-phase pressure term's form, so with the
+particles in balance a uniform liquid pressure p_G + sigma kappa holds each one: the jump is
+sigma times the curvature where the force acts. Measured on the relaxed Laplace drop: the jump
+equals sigma times the force-weighted liquid curvature to 0.1-0.2 % at 10, 20 and 40/D (sigma
+0.1). So the jump's bias is the curvature's, and none of it is where the force sits.
 """
 
 import numpy as np
@@ -44,8 +52,40 @@ def colour_gradient_pair(Vi, Vj, ci, cj, grad, hu_adams: ti.template()):
 
 @ti.func
 def curvature_terms(ni, nj, d, grad, Vj):
-    """Pass 2 terms of kappa_i = -2 sum (n_i - n_j).gradW V_j / sum (r_ij.gradW) V_j."""
-    return (ni - nj).dot(grad) * Vj, d.dot(grad) * Vj
+    """Pass 2 terms: N = sum (n_j - n_i) (x) gradW V_j and M = sum (x_j - x_i) (x) gradW V_j,
+    row-major, as one 8-vector (d = x_i - x_j)."""
+    dn = (nj - ni) * Vj
+    dx = -d * Vj
+    return ti.Vector([dn[0] * grad[0], dn[0] * grad[1], dn[1] * grad[0], dn[1] * grad[1],
+                      dx[0] * grad[0], dx[0] * grad[1], dx[1] * grad[0], dx[1] * grad[1]])
+
+
+@ti.func
+def curvature_from_terms(t, corrected: ti.template()):
+    """kappa_i = -div n from the pass-2 sums ``t`` (N, M of :func:`curvature_terms`).
+
+    trace (Adami et al. 2010): kappa = -2 tr N / tr M, the divergence renormalised as if the
+    neighbours surrounded i isotropically. corrected: kappa = -tr(N M^-1), the gradient of n
+    with the full first-order correction matrix (Bonet-Lok), exact for a linear n field
+    whatever the neighbour set. Only neighbours with valid normals enter, so the set is cut off
+    across the interface band: there M_rr < M_tt, and for a circle (grad n = -e_t e_t / r) the
+    trace form gives 2 M_tt / (M_rr + M_tt) / r, too large. Measured on the relaxed Laplace drop
+    (20/D, sigma 0.1): liquid rim layer 1.085/R against its own 1/r = 1.048/R, and the pressure
+    jump equals sigma times the force-weighted curvature to 0.2 %, so this bias is the jump's.
+    Where M is nearly singular (det M < 0.1 (tr M / 2)^2: a one-sided set at the band's edge)
+    the trace form is kept. Returns (kappa, valid).
+    """
+    trn = t[0] + t[3]
+    trm = t[4] + t[7]
+    k = 0.0
+    ok = trm > 0.0
+    if ok:
+        k = -2.0 * trn / trm
+        if ti.static(corrected):
+            det = t[4] * t[7] - t[5] * t[6]
+            if det > 0.025 * trm * trm:
+                k = -(t[0] * t[7] - t[1] * t[6] - t[2] * t[5] + t[3] * t[4]) / det
+    return k, ok
 
 
 @ti.func
@@ -80,23 +120,3 @@ def interface_distance(cbar, table: ti.template(), n: ti.template()):
 def to_interface(kappa, d):
     """kappa of the interface seen from a particle a signed distance d inside it: k/(1 + k d)."""
     return kappa / ti.max(1.0 + kappa * d, 0.25)
-
-
-@ti.func
-def placement(kappa, d):
-    """Force factor r_i/R = 1 - kappa d of a particle a signed distance d inside the interface.
-
-    The density-weighted CSF force (pass 3) lands on the liquid side, a distance d inside the
-    interface, at radius r_i = R - d. A radial force F at radius r adds F/(2 pi r) to the
-    pressure jump (the integral of f dr along a ray), so the same force placed at r_i instead of
-    at R inflates the jump by R/r_i: +5.3 % at 20/D and +3.0 % at 40/D on a frozen lattice
-    (sigma 0.1), a first-order error in h. Scaling the force by r_i/R puts it back where the
-    interface is; the same factor holds on the gas side (d < 0, r_j > R).
-
-    Off by default (config ``force_placement``): measured, it brings the static Laplace jump to
-    -0.6 % (20/D, sigma 0.1) and +1.5 to +1.8 % (40/D, sigma 1/3 to 1/30), but the mode-2
-    oscillation period moves from -2.5 % to +4.7 % of theory at 20/D (+5.5 % in the short CI
-    version, past its 5 % tolerance): the dynamics see a force at depth d differently from the
-    static balance, and this factor fixes one at the other's expense.
-    """
-    return ti.min(ti.max(1.0 - kappa * d, 0.5), 1.5)
