@@ -1,4 +1,4 @@
-"""The paper's three equal-size regimes at draft quality (20/D, 10 D x 6 D, uniform), each run
+"""The paper's three equal-size regimes at draft quality (20/D, the presets' draft boxes, uniform), each run
 until its outcome settles: the classifier must give the paper's outcome (Figs. 6, 9, 11)."""
 
 import json

@@ -101,7 +101,7 @@ def test_cli_validate_kernel_writes_json(tmp_path):
 
 def test_quality_levels_and_precedence():
     draft = presets.load("stretching")
-    assert (draft.quality, draft.resolution, draft.box, draft.asr) == ("draft", 20, (10.0, 6.0),
+    assert (draft.quality, draft.resolution, draft.box, draft.asr) == ("draft", 20, (14.0, 6.0),
                                                                        False)
     paper = presets.load("stretching", quality="paper")
     assert (paper.resolution, paper.box, paper.asr) == (40, (30.0, 20.0), True)
