@@ -1,5 +1,6 @@
 """The paper's three equal-size regimes at draft quality (20/D, the presets' draft boxes,
-uniform), each run until its outcome settles: the classifier must give the paper's outcome (Figs. 6, 9, 11)."""
+uniform), each run until its outcome settles: the classifier must give the paper's outcome
+(Figs. 6, 9, 11)."""
 
 import json
 
