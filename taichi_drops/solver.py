@@ -99,15 +99,12 @@ class Solver:
         for i in range(self.state.n_active[None]):
             P[i].near = self.grid.other_phase_near(i, self.hs)
             if ti.static(reinit):
+                # the sum reads m, rho0 and h only, so rho can be written in the same pass
                 if ti.static(reinit == 1) or P[i].phase != LIQUID:  # 2: liquid by continuity
                     s = 0.0
                     self.grid.for_each(i, self._t_reinit, s)
                     ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
-                    P[i].aux = P[i].rho0 * s / sigma0(self.s0, ratio)
-        if ti.static(reinit):
-            for i in range(self.state.n_active[None]):
-                if ti.static(reinit == 1) or P[i].phase != LIQUID:
-                    P[i].rho = P[i].aux
+                    P[i].rho = P[i].rho0 * s / sigma0(self.s0, ratio)
 
     # ------------------------------------------------------------------------------------
     # 2. outer-level forces: surface tension and viscosity
