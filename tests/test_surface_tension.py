@@ -9,17 +9,27 @@ from taichi_drops.sph.surface_tension import colour_to_distance_table
 from taichi_drops.state import LIQUID, ParticleState
 
 
-def _frozen(resolution=20, **over):
+def _lattice_drop(resolution=20, **over):
+    """The drop on its lattice at rest, sorted and density re-initialised: (cfg, state, solver)."""
     cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution, **over)
-    st = ParticleState(len(initial.particles(cfg)["x"]))
-    st.load(initial.particles(cfg))
+    arrays = initial.particles(cfg)
+    st = ParticleState(len(arrays["x"]))
+    st.load(arrays)
     sol = Solver(cfg, st)
     sol.grid.rebuild()
-    sol.density_reinit(True)
+    sol.density_reinit(1)
+    return cfg, st, sol
+
+
+def _offsets(cfg, s):
+    return s["x"] - np.array(initial.lattice_box(cfg)) / 2
+
+
+def _frozen(resolution=20, **over):
+    cfg, st, sol = _lattice_drop(resolution, **over)
     sol.update_outer_forces()
     s = st.snapshot()
-    c = np.array(initial.lattice_box(cfg)) / 2
-    return cfg, s, s["x"] - c
+    return cfg, s, _offsets(cfg, s)
 
 
 @pytest.mark.parametrize("resolution", [20, 40])
@@ -43,16 +53,11 @@ def test_interface_curvature_and_total_force(resolution):
 def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
     """kappa r on the two layers beside the interface when the normals are a circle's exact
     ones (-x/|x|), over the valid-normal band the colour gradient gives (mapping off)."""
-    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution,
-                      curvature_operator=operator, curvature_mapping=False)
-    st = ParticleState(len(initial.particles(cfg)["x"]))
-    st.load(initial.particles(cfg))
-    sol = Solver(cfg, st)
-    sol.grid.rebuild()
-    sol.density_reinit(1)
+    cfg, st, sol = _lattice_drop(resolution, curvature_operator=operator,
+                                 curvature_mapping=False)
     sol.colour_gradient()
     s = st.snapshot()
-    d = s["x"] - np.array(initial.lattice_box(cfg)) / 2
+    d = _offsets(cfg, s)
     r = np.linalg.norm(d, axis=1)
     valid = np.linalg.norm(s["n"], axis=1) > 0
     s["n"][valid] = -d[valid] / r[valid, None]
