@@ -19,7 +19,8 @@ from .analysis.outcome import Outcome, OutcomeTracker
 from .config import Config
 from .simulation import BlowUp, Simulation
 
-TRACKED = ("touched", "topology", "since", "e_avail", "l_circle", "deformation", "_t", "box")
+TRACKED = ("touched", "topology", "since", "e_avail", "l_circle", "deformation", "_t", "box",
+           "t_breakup")
 
 
 class Interrupted(Exception):
@@ -51,7 +52,8 @@ class CollisionRun:
             self.rows, self._t0, self.wall = m["rows"], m["t0"], m["wall"]
             tr = self.tracker
             for k in TRACKED:
-                setattr(tr, k, m["tracker"][k])
+                if k in m["tracker"]:  # checkpoints older than t_breakup lack it
+                    setattr(tr, k, m["tracker"][k])
             tr.topology = tuple(tr.topology) if tr.topology is not None else None
             tr.last = Outcome(**m["outcome"]) if m["outcome"] else None
             self.outcome = tr.last
@@ -187,7 +189,7 @@ class CollisionRun:
             reason=out.reason, n_fragments=out.n_fragments, n_satellites=out.n_satellites,
             debris_mass_fraction=out.debris_mass / (math.pi / 4.0 + self.m_small),
             mass_exchange=out.mass_exchange, fragments=out.table,
-            touched=self.tracker.touched,
+            touched=self.tracker.touched, t_breakup=self.tracker.t_breakup,
             mass_error=max(max(r["mass_error_liquid"], r["mass_error_gas"]) for r in rows),
             momentum_drift=max(r["momentum_drift"] for r in rows),
             gap_pressure_max=self._gap_before_contact(),

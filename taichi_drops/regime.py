@@ -20,6 +20,7 @@ MARKERS = {  # outcome -> (marker, colour, label)
     "coalescence": ("o", "tab:blue", "coalescence"),
     "reflexive_separation": ("s", "tab:red", "reflexive separation"),
     "stretching_separation": ("^", "tab:green", "stretching separation"),
+    "transverse_separation": ("v", "tab:orange", "transverse separation (across the axis)"),
     "bouncing": ("D", "tab:purple", "bouncing"),
     "unsettled": ("x", "tab:gray", "unsettled"),
     "failed": ("X", "black", "failed"),

@@ -79,11 +79,36 @@ def test_drops_that_kept_going_are_stretching():
     assert classify(fr, M_DROP, touched=True, box=BOX).outcome == "stretching_separation"
 
 
-def test_split_across_the_axis_is_not_reflexive():
+def test_split_across_the_axis_is_transverse_not_reflexive():
+    # the 2D planar We 30 head-on outcome of the Gerris reference: two rim drops receding
+    # across the axis, each half drop 1 and half drop 2
     half = lambda x: np.where(x[:, 0] < 4, 1, 2)  # noqa: E731
     fr = label(blob((4, 1.7), 0.5, (0, -0.3), half), blob((4, 3.3), 0.5, (0, 0.3), half))
     out = classify(fr, M_DROP, touched=True, box=BOX)
-    assert out.outcome == "unsettled" and "across" in out.reason
+    assert out.outcome == "transverse_separation", out.reason
+
+
+def test_mixed_fragments_apart_along_the_axis_are_unsettled():
+    half = lambda x: np.where(x[:, 1] < 2.5, 1, 2)  # noqa: E731
+    fr = label(blob((3, 2.5), 0.5, (-0.3, 0), half), blob((5, 2.5), 0.5, (0.3, 0), half))
+    out = classify(fr, M_DROP, touched=True, box=BOX)
+    assert out.outcome == "unsettled" and "along" in out.reason
+
+
+def test_tracker_breakup_time_is_the_first_split_into_two_main_fragments():
+    half = lambda x: np.where(x[:, 0] < 4, 1, 2)  # noqa: E731
+    apart = label(blob((3, 2.5), 0.5, (0.3, 0), 1), blob((5, 2.5), 0.5, (-0.3, 0), 2))
+    merged = label(blob((4, 2.5), 0.7, (0, 0), half))
+    shed = label(blob((4, 2.5), 0.7, (0, 0), half), blob((4, 4.2), 0.2, (0, 0.3), 1))
+    split = label(blob((4, 1.7), 0.5, (0, -0.3), half), blob((4, 3.3), 0.5, (0, 0.3), half))
+    tr = OutcomeTracker(M_DROP, 0.02, e_avail=0.1, l_circle=1.0, box=BOX)
+    for t, fr in ((0.0, apart), (0.5, merged), (1.0, shed), (2.0, split), (3.0, merged),
+                  (4.0, split)):
+        tr.update(t, fr, 1.0)
+        if t == 0.0:
+            assert tr.t_breakup is None  # two drops before contact are not a breakup
+    # the satellite holds 0.08 of the liquid (under 10 %): not a breakup; t = 2 is
+    assert tr.t_breakup == 2.0
 
 
 def test_chain_with_satellites_and_debris():

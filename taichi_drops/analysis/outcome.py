@@ -18,8 +18,11 @@ With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A -
   - both need A and B to differ in make-up (drop-1 shares at least 0.1 apart): the paper's
     stretching separation leaves "subdrops with mixed masses" (its Fig. 11), so no purity is
     asked for beyond that;
-  - a split across the axis (fragments of the same make-up, or moving apart across the axis)
-    is neither, and stays ``unsettled`` with that reason;
+  - transverse separation: the fragments recede across the axis (|s_y| > |s_x|) and are of
+    the same make-up (drop-1 shares less than 0.1 apart), each a mix of both drops. This is
+    what a 2D planar head-on collision does at We 30 in the Gerris VOF reference
+    (taichi_drops/reference), where the paper's Fig. 9 shows a reflexive separation; other
+    splits (mixed make-up along the axis, or pure fragments across it) stay ``unsettled``;
   - bouncing: two main fragments that never touched (no fragment ever held both drops).
 """
 
@@ -31,8 +34,11 @@ import numpy as np
 
 from .fragments import Fragment
 
-OUTCOMES = ("coalescence", "reflexive_separation", "stretching_separation", "bouncing",
-            "unsettled")
+OUTCOMES = ("coalescence", "reflexive_separation", "stretching_separation",
+            "transverse_separation", "bouncing", "unsettled")
+SEPARATIONS = ("reflexive_separation", "stretching_separation", "transverse_separation",
+               "bouncing")
+MAIN_SHARE = 0.10  # t_breakup: two fragments of at least this share of the liquid (as Gerris' post)
 
 
 @dataclass
@@ -92,8 +98,11 @@ def classify(frags: list[Fragment], m_small: float, touched: bool,
     elif not touched:
         out.outcome = "bouncing"
     elif fa - fb < 0.1:
-        out.reason = (f"main fragments of mixed composition (drop-1 share {fa:.2f} and "
-                      f"{fb:.2f}): a split across the collision axis")
+        if abs(s[1]) > abs(s[0]):
+            out.outcome = "transverse_separation"
+        else:
+            out.reason = (f"main fragments of the same make-up (drop-1 share {fa:.2f} and "
+                          f"{fb:.2f}) apart along the collision axis")
     elif v[0] > 0.0:
         out.outcome = "stretching_separation"
     elif abs(v[0]) >= abs(v[1]) and fa > 0.5 and fb < 0.5:
@@ -103,8 +112,18 @@ def classify(frags: list[Fragment], m_small: float, touched: bool,
     return out
 
 
+def n_main(frags: list[Fragment], share: float = MAIN_SHARE) -> int:
+    """Fragments holding at least ``share`` of the liquid mass (the reference's main-fragment
+    count: Gerris' post-processing counts regions of at least 10 % of the liquid area)."""
+    total = sum(f.mass for f in frags)
+    return sum(1 for f in frags if f.mass >= share * total)
+
+
 class OutcomeTracker:
     """Follows the outcome through a run and says when it is settled.
+
+    ``t_breakup``: the first analysis after the drops touched at which two or more fragments
+    each hold at least 10 % of the liquid (None while that has not happened).
 
     Settled: no change of topology (main fragments, satellites) for ``settle_time``, and either
     separated fragments receding, or one drop relaxing: its deformation energy (internal kinetic
@@ -123,11 +142,14 @@ class OutcomeTracker:
         self.since = 0.0
         self.last: Outcome | None = None
         self.deformation = float("nan")
+        self.t_breakup: float | None = None
 
     def update(self, t: float, frags: list[Fragment], interface_length: float) -> Outcome:
         self.touched |= any(min(f.composition.get(1, 0.0), f.composition.get(2, 0.0)) > 0.01
                             for f in frags)
         out = classify(frags, self.m_small, self.touched, self.box)
+        if self.touched and self.t_breakup is None and n_main(frags) >= 2:
+            self.t_breakup = t
         if out.topology != self.topology:
             self.topology, self.since = out.topology, t
         ke = sum(f.ke_internal for f in frags)
@@ -146,7 +168,7 @@ class OutcomeTracker:
         if out.outcome == "coalescence" and self.deformation < self.relax:
             return (f"one drop relaxing: deformation energy {self.deformation:.3f} of the "
                     f"available, topology unchanged for {self._t - self.since:.2f} D/U")
-        if out.outcome in ("reflexive_separation", "stretching_separation", "bouncing"):
+        if out.outcome in SEPARATIONS:
             return (f"fragments receding, topology unchanged for {self._t - self.since:.2f} "
                     "D/U")
         return ""
