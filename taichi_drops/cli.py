@@ -6,6 +6,7 @@ taichi-drops render RUN.h5 ...         video or frame strip of a finished run
 taichi-drops sweep --we .. --x .. ...  parameter sweep on dask, with the regime map
 taichi-drops regime-map DIR            redraw a sweep's regime map from its results
 taichi-drops validate CASE ...         analytic validation cases (JSON + table)
+taichi-drops compare RUN [--reference NAME]  a run against the Gerris VOF reference
 taichi-drops bench ...                 particle-steps/s on the square-droplet case
 taichi-drops presets                   list the presets
 Bad input prints one line naming the field and what is allowed, and exits with status 2.
@@ -18,7 +19,8 @@ import sys
 
 from .config import ConfigError
 
-COMMANDS = ("run", "resume", "render", "sweep", "regime-map", "validate", "bench", "presets")
+COMMANDS = ("run", "resume", "render", "sweep", "regime-map", "validate", "compare", "bench",
+            "presets")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -146,6 +148,20 @@ def build_parser() -> argparse.ArgumentParser:
                    "validation-results/CASE.json)")
     _config_args(v)
     _runtime_args(v)
+
+    from .reference import names as reference_names
+
+    c = sub.add_parser("compare", help="a collision run against the independent Gerris VOF "
+                       "reference at its We and x: extents, t_breakup, main fragments, "
+                       "satellites and debris side by side (JSON + overlay PNG)")
+    c.add_argument("run", help="run.h5 or the run's folder")
+    c.add_argument("--reference", default=None, choices=reference_names(),
+                   help="reference run (default: every one at the run's We and x, the finest "
+                   "first)")
+    c.add_argument("--json", default=None, help="write the rows here (default "
+                   "RUN/compare.json)")
+    c.add_argument("--figure", default=None, help="overlay strip PNG (default "
+                   "RUN/compare.png)")
 
     b = sub.add_parser("bench", help="particle-steps/s of the full step (square droplet), or "
                        "the ASR speed-up (two-drop box)")

@@ -355,6 +355,29 @@ def validate(args: argparse.Namespace) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
+def compare(args: argparse.Namespace) -> int:
+    from . import compare as cmp
+    from .validation import save_json
+
+    folder = Path(args.run)
+    folder = folder.parent if folder.suffix == ".h5" else folder
+    if not (folder / "run.h5").exists():
+        raise ConfigError(f"run: no run.h5 in {folder}")
+    try:
+        res = cmp.compare(folder, args.reference)
+    except KeyError as e:
+        raise ConfigError(str(e.args[0])) from None
+    print(f"{folder} against {', '.join(res['references'])} (finest first); time shift "
+          f"{res['time_shift']:+g} D/U; run to t = {res['t_end_run']:g}, reference to "
+          f"t = {res['t_end_reference']:g}")
+    _print_table(res["rows"])
+    path = Path(args.json or folder / "compare.json")
+    save_json(res["rows"], path)
+    fig = cmp.figure(res, args.figure or folder / "compare.png")
+    print(f"rows written to {path}, overlay to {fig}")
+    return 0 if all(r.passed for r in res["rows"]) else 1
+
+
 def _print_table(results) -> None:
     from rich.console import Console
     from rich.table import Table
