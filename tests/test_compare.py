@@ -27,7 +27,7 @@ def test_reference_cases_and_their_outcomes():
     out = {n: refs.load(n).outcome for n in refs.names()}
     assert out["We30_x0_c128"] == "transverse_separation"
     assert out["We53_x0.8_c64"] == "stretching_separation"
-    assert [r.name for r in refs.matching(30.0, 0.0)][0] == "We30_x0_c128"  # finest first
+    assert refs.matching(30.0, 0.0)[0].name == "We30_x0_c128"  # finest first
     assert refs.matching(3.0, 0.0) == []
     c = refs.load("We53_x0.8_c64").contours(5.0)
     assert c and all(p.shape[1] == 2 for p in c)
