@@ -139,7 +139,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     v = sub.add_parser("validate", help="run a validation case against its analytic value")
     v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "
-                   "collision or all")
+                   "collision, taylor-culick, asr-conservation, asr-bands, asr-count, "
+                   "asr-static, asr-physics or all")
+    v.add_argument("--across", type=int, help="taylor-culick: particles across the sheet, an "
+                   "even number >= 2 (default: 2, 4, 8 and 16)")
     v.add_argument("--sigma", type=float, help="laplace/oscillation: surface tension (units "
                    "rho_L U^2 D), > 0; default: the case's set")
     v.add_argument("--resolution", type=int, help="particles per diameter (default: the case's)")

@@ -334,7 +334,7 @@ def validate(args: argparse.Namespace) -> int:
     over = _overrides(args)
     if over:
         config_mod.make(**over)  # validate the keys before any run
-    for k in ("sigma", "resolution", "t_end"):
+    for k in ("sigma", "resolution", "t_end", "across"):
         v = getattr(args, k)
         if v is not None and v <= 0:
             raise ConfigError(f"{k.replace('_', '-')}: must be > 0, got {v}")
@@ -343,7 +343,7 @@ def validate(args: argparse.Namespace) -> int:
     for c in cases:
         fn = reg[c]
         params = inspect.signature(fn).parameters
-        kw = {k: getattr(args, k) for k in ("sigma", "resolution", "t_end")
+        kw = {k: getattr(args, k) for k in ("sigma", "resolution", "t_end", "across")
               if getattr(args, k) is not None and k in params}
         if any(p.kind == p.VAR_KEYWORD for p in params.values()):
             kw.update(over)

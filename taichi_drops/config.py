@@ -24,13 +24,14 @@ def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
                                                 lo_open=lo_open, hi_open=hi_open))
 
 
-CASES = ("collision", "drop", "square")
+CASES = ("collision", "drop", "square", "sheet")
 
 
 @dataclass(frozen=True)
 class Config:
     # --- what is simulated -------------------------------------------------------------------
-    case: str = _f("collision", "initial layout: two drops, one drop, or a square drop",
+    case: str = _f("collision", "initial layout: two drops, one drop, a square drop, or a "
+                   "planar liquid sheet at rest with two free ends (Taylor-Culick)",
                    choices=CASES)
     description: str = _f("", "one line saying what this run shows")
     we: float = _f(30.0, "Weber number rho_L d_s u^2 / sigma (sigma = delta/we)", 0.0, 1e6,
@@ -46,6 +47,8 @@ class Config:
                          lo_open=True)
     gap: float = _f(0.3, "initial gap between the drops' surfaces [D]", 0.0, 10.0)
     box: tuple[float, float] = _f((8.0, 5.0), "periodic box size (Lx, Ly) [D]")
+    sheet: tuple[float, float] = _f((2.4, 0.1), "case=sheet: length along x and thickness "
+                                    "across of the sheet, centred in the box [D]")
     drop_velocity: tuple[float, float] = _f((0.0, 0.0), "case=drop: drop velocity [U]")
     mode2: float = _f(0.0, "case=drop: amplitude A of the mode-2 velocity u = A (x, -y) [U/D]",
                       -10.0, 10.0)
@@ -205,6 +208,14 @@ def _check(cfg: Config) -> None:
         if cfg.gap <= 2.0 * cfg.h:
             raise ConfigError(f"gap: drops overlap or touch at this resolution; need gap > "
                               f"{2 * cfg.h:.3g} D (2 h), got {cfg.gap:g}")
+    if cfg.case == "sheet":
+        ls, hs = cfg.sheet
+        if not (0 < ls < bx and 0 < hs < by):
+            raise ConfigError(f"sheet: length and thickness must be positive and inside the box "
+                              f"{tuple(cfg.box)}, got {cfg.sheet!r}")
+        if hs < 1.5 * cfg.dx:
+            raise ConfigError(f"sheet: thickness {hs:g} D is under 2 particle spacings "
+                              f"({cfg.dx:g} D) at this resolution")
     if cfg.asr:
         if cfg.asr_gamma_s <= 2.0 * cfg.asr_gamma_m:
             raise ConfigError(f"asr_gamma_s: must exceed 2 asr_gamma_m = {2 * cfg.asr_gamma_m:g}"

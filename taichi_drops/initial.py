@@ -52,6 +52,11 @@ def drop_centres(cfg: Config) -> list[tuple[np.ndarray, float, np.ndarray]]:
     return drops
 
 
+def _half_sides(cfg: Config) -> np.ndarray:
+    """Half sides of the square drop (side D) or of the sheet (length, thickness) [D]."""
+    return 0.5 * (np.asarray(cfg.sheet) if cfg.case == "sheet" else np.ones(2))
+
+
 def _lattice(L: tuple[float, float], n: tuple[int, int]) -> np.ndarray:
     gx, gy = np.meshgrid((np.arange(n[0]) + 0.5) * L[0] / n[0],
                          (np.arange(n[1]) + 0.5) * L[1] / n[1], indexing="ij")
@@ -61,10 +66,10 @@ def _lattice(L: tuple[float, float], n: tuple[int, int]) -> np.ndarray:
 def liquid_distance(cfg: Config, x: np.ndarray) -> np.ndarray:
     """Distance of points to the liquid of the initial layout (0 inside), minimum image [D]."""
     L = np.array(lattice_box(cfg))
-    if cfg.case == "square":
+    if cfg.case in ("square", "sheet"):
         rel = x - 0.5 * L
         rel -= L * np.round(rel / L)
-        q = np.abs(rel) - 0.5
+        q = np.abs(rel) - _half_sides(cfg)
         return np.linalg.norm(np.maximum(q, 0.0), axis=1)
     d = np.full(len(x), np.inf)
     for c, r, _ in drop_centres(cfg):
@@ -111,9 +116,8 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
     u = np.zeros((n, 2))
     phase = np.full(n, GAS, dtype=np.int32)
     tag = np.zeros(n, dtype=np.int32)
-    if cfg.case == "square":
-        half = 0.5
-        inside = np.all(np.abs(x - 0.5 * np.array([Lx, Ly])) < half, axis=1)
+    if cfg.case in ("square", "sheet"):
+        inside = np.all(np.abs(x - 0.5 * np.array([Lx, Ly])) < _half_sides(cfg), axis=1)
         phase[inside] = LIQUID
         tag[inside] = 1
     else:

@@ -62,7 +62,15 @@ def save_json(results: list[Result], path: str | Path) -> None:
 
 
 def registry() -> dict[str, Callable[..., list[Result]]]:
-    from . import asr_checks, collision, kernel_checks, laplace, oscillation, translation
+    from . import (
+        asr_checks,
+        collision,
+        kernel_checks,
+        laplace,
+        oscillation,
+        taylor_culick,
+        translation,
+    )
 
     return {
         "kernel": kernel_checks.run,
@@ -71,6 +79,7 @@ def registry() -> dict[str, Callable[..., list[Result]]]:
         "translation": translation.run,
         "conservation": collision.run_conservation,
         "collision": collision.run,
+        "taylor-culick": taylor_culick.run,
         "asr-conservation": asr_checks.conservation,
         "asr-bands": asr_checks.bands,
         "asr-count": asr_checks.count,

@@ -1,0 +1,104 @@
+"""Taylor-Culick retraction of a planar liquid sheet: the rim speed against
+v = sqrt(2 sigma / (rho_L H)) (Taylor 1959, Culick 1960; in 2D planar the same law).
+
+A water sheet of thickness H (N particles across) and length 24 H lies at rest in air (the
+water/air ratio) in a periodic box with 3 H of gas above and below and 3 H beyond each end.
+Both ends retract; the rim collects the liquid and, once it holds enough mass, moves at the
+constant Culick speed, whatever the viscosity (Oh_H small: the momentum balance of the rim
+alone sets it). Capillary time tau = sqrt(rho_L H^3 / sigma); the rim travels about 1.4 H per
+tau. The speed is the slope of a straight-line fit of the half-length of the largest liquid body
+over t in [t_fit, t_end] (default [3 tau, 6 tau]; 8.5 H of travel by 6 tau).
+
+Defaults: H = 0.1 D (the thickness of the sheets and ligaments of the We 30-53 collisions),
+sigma = 1/30 (We 30), Re from Oh = 3.7e-3 as in the collisions (mu_L = 6.8e-4; Oh_H =
+mu_L / sqrt(rho_L sigma H) = 0.012), so N particles across is a resolution of 10 N per D:
+N = 2 is the draft collisions' 20/D.
+
+Rupture: the first sample at which the liquid holds two or more fragments of 5 or more
+particles (the sheet pinched or tore); the speed is then fitted only up to that time and the
+row fails.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import config
+from ..simulation import Simulation
+from ..state import LIQUID
+from . import Result
+
+
+def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
+            t_end: float = 6.0, t_fit: float = 3.0, sample: float = 0.1,
+            length: float = 24.0, gas: float = 3.0, **overrides) -> dict:
+    """Times in capillary times, lengths in sheet thicknesses (``length``, ``gas``)."""
+    H = float(thickness)
+    resolution = across / H
+    if abs(resolution - round(resolution)) > 1e-9 or across % 2:
+        raise config.ConfigError(f"across: {across} particles across a sheet of {H:g} D needs an "
+                                 "even number and a whole number of particles per D")
+    resolution = round(resolution)
+    dx = 1.0 / resolution
+
+    def even(n_h: float) -> float:  # a box side of an even number of spacings
+        return 2 * math.ceil(n_h * H / dx / 2 - 1e-9) * dx
+
+    # at least 16 spacings across (three kernel supports: the thinnest sheets)
+    box = (even(length + 2 * gas), max(even(1 + 2 * gas), 16 * dx))
+    tau = math.sqrt(H**3 / sigma)
+    cfg = config.make(case="sheet", sheet=(length * H, H), we=1.0 / sigma, box=box,
+                      resolution=resolution, t_end=t_end * tau, **overrides)
+    sim = Simulation(cfg)
+    s0 = sim.snapshot(("x", "phase"))
+    liq = s0["phase"] == LIQUID
+    rows_across = len(np.unique(np.round(s0["x"][liq, 1] / dx, 6)))
+    assert rows_across == across, (rows_across, across)
+    ts, half, t_rupture = [], [], None
+    for t in np.arange(0.0, t_end + 1e-9, sample):
+        if t > 0:
+            sim.advance(t * tau)
+        frags = sim.fragments()  # sets every record's fragment label
+        s = sim.snapshot(("x", "phase", "label"))
+        liq = s["phase"] == LIQUID
+        labels, counts = np.unique(s["label"][liq], return_counts=True)
+        xs = s["x"][liq][s["label"][liq] == labels[np.argmax(counts)], 0]  # the largest body
+        ts.append(t)
+        half.append(0.5 * (xs.max() - xs.min()) / H)
+        if t_rupture is None and sum(1 for f in frags if f.n >= 5) >= 2:
+            t_rupture = t
+            break
+    ts_, half_ = np.array(ts), np.array(half)
+    fit = ts_ >= t_fit
+    speed = float("nan")
+    if fit.sum() >= 3:
+        slope = np.polyfit(ts_[fit], half_[fit], 1)[0]  # H per tau
+        speed = -slope * H / tau
+    v_tc = math.sqrt(2.0 * sigma / H)
+    return dict(speed=speed, v_tc=v_tc, ratio=speed / v_tc, t_rupture=t_rupture, tau=tau,
+                resolution=resolution, n=sim.n,
+                times_tau=ts_.tolist(), half_length_h=half_.tolist(), wall=sim.wall,
+                particle_steps_per_s=sim.particle_steps_per_s)
+
+
+def run(across: int | None = None, t_end: float | None = None, **overrides) -> list[Result]:
+    """Full size: N = 2, 4, 8 and 16 particles across; pass within 10 % at 8 and 16 (the
+    thinner ones are reported against the same law)."""
+    out = []
+    for n in [across] if across else [2, 4, 8, 16]:
+        kw = dict(overrides)
+        if t_end is not None:
+            kw["t_end"] = t_end
+        m = measure(n, **kw)
+        tol = 0.10 if n >= 8 else math.inf
+        note = f"ruptured at t = {m['t_rupture']:.2f} tau" if m["t_rupture"] is not None \
+            else "no rupture"
+        r = Result("taylor-culick", f"rim speed, {n} particles across"
+                   + ("" if n >= 8 else " (reported)"), m["speed"], m["v_tc"], tol, note=note,
+                   extra=m)
+        if m["t_rupture"] is not None:
+            r.passed = False
+        out.append(r)
+    return out
