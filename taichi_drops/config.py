@@ -112,6 +112,10 @@ class Config:
                                  "scalar renormalisation, biased high where the valid "
                                  "neighbours are cut off across the interface band)",
                                  choices=("corrected", "trace"))
+    curvature_faces: str = _f("all", "neighbours of the curvature and its smoothing: all with "
+                              "valid normals, or same-face (n_i . n_j > 0: the other face of a "
+                              "film thinner than the support is left out)",
+                              choices=("all", "same-face"))
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
     csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "

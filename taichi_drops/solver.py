@@ -64,6 +64,7 @@ class Solver:
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
         self.corrected = cfg.curvature_operator == "corrected"
+        self.faces = cfg.curvature_faces == "same-face"
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
@@ -105,6 +106,19 @@ class Solver:
         else:
             out = dw_bar(r, scale * self.state.P[i].h, scale * self.state.P[j].h)
         return out
+
+    @ti.func
+    def same_face(self, i, j):
+        """j has a valid normal on the same interface as i. With ``curvature_faces =
+        same-face`` a neighbour whose normal points against i's (n_i . n_j <= 0) belongs to the
+        other face of a sheet or ligament thinner than the support and is left out of the
+        curvature and its smoothing: across such a film the normals flip, and their divergence
+        is a false curvature of about 2 / thickness that squeezes the film (Taylor-Culick, 2
+        particles across: |kappa| 9 on the flat sheet, 0 with same-face)."""
+        ok = P_n_valid = self.state.P[j].n.norm_sqr() > 0.0
+        if ti.static(self.faces):
+            ok = P_n_valid and self.state.P[i].n.dot(self.state.P[j].n) > 0.0
+        return ok
 
     @ti.func
     def vol(self, i):
@@ -172,7 +186,7 @@ class Solver:
     @ti.func
     def _t_curv(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.state.P)
-        if r > 0.0 and P[j].n.norm_sqr() > 0.0:
+        if r > 0.0 and self.same_face(i, j):
             grad = self.dW(r, i, j, self.hs) / r * d
             ret += surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.vol(j))
 
@@ -200,7 +214,7 @@ class Solver:
         if ti.static(self.st_on):
             if ti.static(self.smooth):
                 # kappa_i <- sum_j W V_j |G_j| kappa_j / sum_j W V_j |G_j| (valid j, self too)
-                if P[j].n.norm_sqr() > 0.0:
+                if self.same_face(i, j):
                     wgt = self.W(r, i, j, self.hs) * self.vol(j) * P[j].gmag
                     ret[4] += wgt * P[j].kappa
                     ret[5] += wgt
