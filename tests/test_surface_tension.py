@@ -119,3 +119,29 @@ def test_net_csf_force_removed_where_the_curvature_varies():
     assert abs(net[0]) > 1e-3 * total and abs(net[1]) < 1e-9 * total
     _, net, total = _snowman(csf_net_force="remove")
     assert np.abs(net).max() < 1e-12 * total
+
+
+@pytest.mark.parametrize("across", [2, 4])
+def test_a_flat_sheet_thinner_than_the_support_has_no_curvature_with_same_face(across):
+    # a frozen water sheet 0.1 D thick, `across` particles, far from its ends: a flat
+    # interface, so kappa = 0 and no CSF force. With every valid neighbour in the curvature
+    # the normals of the two faces flip across the film and their divergence reads as a
+    # curvature of about 2 / thickness that squeezes it (Taylor-Culick rim speed 0.38 -> 0.76
+    # v_TC at 2 across with same-face, docs/validation.md)
+    def frozen(faces):
+        cfg = config.make(case="sheet", sheet=(2.4, 0.1), we=30, box=(3.0, 0.8),
+                          resolution=10 * across, curvature_faces=faces)
+        st = ParticleState(len(initial.particles(cfg)["x"]))
+        st.load(initial.particles(cfg))
+        sol = Solver(cfg, st)
+        sol.grid.rebuild()
+        sol.density_reinit(1)
+        sol.update_outer_forces()
+        s = st.snapshot()
+        flat = (s["phase"] == LIQUID) & (np.abs(s["x"][:, 0] - 1.5) < 0.5)
+        return s["kappa"][flat], s["f"][flat]
+
+    kappa, f = frozen("same-face")
+    assert np.abs(kappa).max() < 1e-6 and np.abs(f).max() < 1e-6
+    kappa, _ = frozen("all")
+    assert np.abs(kappa).mean() > 3.0  # the false curvature: 9.0 at 2 across, 8.8 at 4

@@ -4,10 +4,13 @@ v = sqrt(2 sigma / (rho_L H)) (Taylor 1959, Culick 1960; in 2D planar the same l
 A water sheet of thickness H (N particles across) and length 24 H lies at rest in air (the
 water/air ratio) in a periodic box with 3 H of gas above and below and 3 H beyond each end.
 Both ends retract; the rim collects the liquid and, once it holds enough mass, moves at the
-constant Culick speed, whatever the viscosity (Oh_H small: the momentum balance of the rim
-alone sets it). Capillary time tau = sqrt(rho_L H^3 / sigma); the rim travels about 1.4 H per
-tau. The speed is the slope of a straight-line fit of the half-length of the largest liquid body
-over t in [t_fit, t_end] (default [3 tau, 6 tau]; 8.5 H of travel by 6 tau).
+constant Culick speed, whatever the viscosity (the momentum balance of the rim alone sets it:
+rho H v^2 = 2 sigma). Capillary time tau = sqrt(rho_L H^3 / sigma); the rim travels about
+1.4 H per tau. The rim speed is the slope of a straight-line fit of the rim's centre, the
+thickest place of the liquid body (both ends folded together), over t in [t_fit, t_end]
+(default [3 tau, 6 tau]; 8.5 H of travel by 6 tau). The tip speed (the slope of the
+half-length) is reported too: the rim's radius grows as it collects liquid, so the tip lags
+the centre by dr/dt = v H / (2 pi r), 0.10-0.14 v in that window.
 
 Defaults: H = 0.1 D (the thickness of the sheets and ligaments of the We 30-53 collisions),
 sigma = 1/30 (We 30), Re from Oh = 3.7e-3 as in the collisions (mu_L = 6.8e-4; Oh_H =
@@ -29,6 +32,23 @@ from .. import config
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result
+
+
+def _rim_centre(thick: np.ndarray, edges: np.ndarray, H: float) -> float:
+    """Centroid of the thickness in excess of 1.2 H over the run of bins round the thickest
+    one (the rim; capillary waves ahead of it stay under 1.2 H); the thickest bin if none."""
+    mid = 0.5 * (edges[:-1] + edges[1:])
+    k = int(np.argmax(thick))
+    ex = np.maximum(thick / (edges[1] - edges[0]) * 0.5 - 1.2 * H, 0.0)  # two ends folded
+    if ex[k] <= 0.0:
+        return float(mid[k])
+    lo, hi = k, k
+    while lo > 0 and ex[lo - 1] > 0.0:
+        lo -= 1
+    while hi < len(ex) - 1 and ex[hi + 1] > 0.0:
+        hi += 1
+    w = ex[lo:hi + 1]
+    return float((w * mid[lo:hi + 1]).sum() / w.sum())
 
 
 def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
@@ -56,7 +76,8 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     liq = s0["phase"] == LIQUID
     rows_across = len(np.unique(np.round(s0["x"][liq, 1] / dx, 6)))
     assert rows_across == across, (rows_across, across)
-    ts, half, t_rupture = [], [], None
+    centre = 0.5 * np.asarray(box)
+    ts, half, rim_x, t_rupture = [], [], [], None
     for t in np.arange(0.0, t_end + 1e-9, sample):
         if t > 0:
             sim.advance(t * tau)
@@ -64,21 +85,30 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
         s = sim.snapshot(("x", "phase", "label"))
         liq = s["phase"] == LIQUID
         labels, counts = np.unique(s["label"][liq], return_counts=True)
-        xs = s["x"][liq][s["label"][liq] == labels[np.argmax(counts)], 0]  # the largest body
+        body = liq & (s["label"] == labels[np.argmax(counts)])  # the largest body
+        xs = s["x"][body, 0]
         ts.append(t)
         half.append(0.5 * (xs.max() - xs.min()) / H)
+        # the rim's centre, both ends folded together: liquid area per bin of one spacing
+        # along |x - centre| (three-bin running mean), see _rim_centre
+        ax = np.abs(s["x"][body, 0] - centre[0])
+        area = np.full(int(body.sum()), dx * dx)
+        edges = np.arange(0.0, ax.max() + 2 * dx, dx)
+        thick = np.convolve(np.histogram(ax, edges, weights=area)[0], np.ones(3) / 3, "same")
+        rim_x.append(_rim_centre(thick, edges, H) / H)
         if t_rupture is None and sum(1 for f in frags if f.n >= 5) >= 2:
             t_rupture = t
             break
     ts_, half_ = np.array(ts), np.array(half)
     fit = ts_ >= t_fit
-    speed = float("nan")
+    tip = speed = float("nan")
     if fit.sum() >= 3:
-        slope = np.polyfit(ts_[fit], half_[fit], 1)[0]  # H per tau
-        speed = -slope * H / tau
+        tip = -np.polyfit(ts_[fit], half_[fit], 1)[0] * H / tau  # H per tau -> U
+        speed = -np.polyfit(ts_[fit], np.array(rim_x)[fit], 1)[0] * H / tau
     v_tc = math.sqrt(2.0 * sigma / H)
-    return dict(speed=speed, v_tc=v_tc, ratio=speed / v_tc, t_rupture=t_rupture, tau=tau,
-                resolution=resolution, n=sim.n,
+    return dict(speed=speed, v_tc=v_tc, ratio=speed / v_tc, tip_speed=tip,
+                tip_ratio=tip / v_tc, t_rupture=t_rupture, tau=tau, resolution=resolution,
+                n=sim.n, rim_position_h=rim_x,
                 times_tau=ts_.tolist(), half_length_h=half_.tolist(), wall=sim.wall,
                 particle_steps_per_s=sim.particle_steps_per_s)
 
