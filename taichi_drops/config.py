@@ -112,10 +112,12 @@ class Config:
                                  "scalar renormalisation, biased high where the valid "
                                  "neighbours are cut off across the interface band)",
                                  choices=("corrected", "trace"))
-    curvature_faces: str = _f("all", "neighbours of the curvature and its smoothing: all with "
-                              "valid normals, or same-face (n_i . n_j > 0: the other face of a "
-                              "film thinner than the support is left out)",
-                              choices=("all", "same-face"))
+    curvature_faces: str = _f("same-face", "neighbours of the curvature and its smoothing: "
+                              "same-face (n_i . n_j > 0: the other face of a film thinner than "
+                              "the support is left out; Taylor-Culick rim at 2 / 4 particles "
+                              "across 0.76 / 0.91 of v_TC, 0.38 / 0.60 with all; single drops "
+                              "unchanged) or all with valid normals (the default to "
+                              "2026-12-16)", choices=("all", "same-face"))
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
     csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "

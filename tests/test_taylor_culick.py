@@ -1,0 +1,26 @@
+"""Taylor-Culick retraction of a planar water sheet in air (validation/taylor_culick.py): the
+rim speed against sqrt(2 sigma / (rho_L H)), at sizes CI can afford."""
+
+import pytest
+
+from taichi_drops.validation import taylor_culick
+
+
+@pytest.mark.slow
+def test_rim_speed_within_10_percent_at_8_particles_across():
+    # the issue's acceptance (8 and 16 across; 16 runs from `taichi-drops validate
+    # taylor-culick --across 16`): measured 0.954 v_TC, tip 0.79 (13,440 particles)
+    m = taylor_culick.measure(8)
+    assert m["t_rupture"] is None, m["t_rupture"]
+    assert abs(m["ratio"] - 1.0) < 0.10, m["ratio"]
+
+
+def test_two_particles_across_keep_their_tension_only_without_the_false_curvature():
+    # 960 particles. The film is thinner than the curvature support: with every neighbour
+    # the flipped normals of its two faces read as a curvature that squeezes it, and the rim
+    # retracts at 0.38 v_TC; leaving out the other face (same-face) gives 0.76
+    same = taylor_culick.measure(2, curvature_faces="same-face")
+    every = taylor_culick.measure(2, curvature_faces="all")
+    assert same["t_rupture"] is None
+    assert same["ratio"] > 0.65, same["ratio"]
+    assert every["ratio"] < 0.5, every["ratio"]
