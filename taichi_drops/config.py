@@ -132,6 +132,9 @@ class Config:
                               "tangential (normal component removed), or liquid-tangential "
                               "(tangential for the liquid, full for the gas)",
                               choices=("full", "tangential", "liquid-tangential"))
+    tensile_control: float = _f(0.0, "artificial-stress coefficient eps against the tensile "
+                                "instability in liquid pairs under negative pressure (Monaghan "
+                                "2000: 0.2; 0: off)", 0.0, 2.0)
     alpha_liquid: float = _f(0.01, "Monaghan alpha, liquid pairs (paper)", 0.0, 10.0)
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)

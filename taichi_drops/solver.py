@@ -65,6 +65,8 @@ class Solver:
         self.mapping = bool(cfg.curvature_mapping)
         self.corrected = cfg.curvature_operator == "corrected"
         self.faces = cfg.curvature_faces == "same-face"
+        self.tensile = float(cfg.tensile_control)
+        self.h_factor = float(cfg.h_factor)
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
@@ -303,6 +305,11 @@ class Solver:
             same = P[i].phase == P[j].phase
             pij = pressure.pair_pressure(P[i].p, P[j].p, P[i].rho, P[j].rho, Zi, Zj, same,
                                          self.riemann_p)
+            if ti.static(self.tensile > 0.0):
+                if same and P[i].phase == LIQUID:
+                    dp = 0.5 * (P[i].h + P[j].h) / self.h_factor
+                    f = self.W(r, i, j, 1.0) / self.W(dp, i, j, 1.0)
+                    pij += pressure.artificial_stress(P[i].p, P[j].p, f, self.tensile)
             ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i below
             uij = P[i].u - P[j].u
             if ti.static(self.diss == 1):

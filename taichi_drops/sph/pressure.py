@@ -49,3 +49,19 @@ def monaghan_pi(uij, d, r, hi, hj, rhoi, rhoj, c, alpha, beta):
         mu = (hi + hj) * vr / (2.0 * (r * r + 0.01 * hbar * hbar))
         out = (-alpha * 2.0 * c * mu + 2.0 * beta * mu * mu) / (rhoi + rhoj)
     return out
+
+
+@ti.func
+def artificial_stress(pi, pj, f, eps):
+    """Monaghan (2000) / Gray, Monaghan & Swift (2001) artificial stress against the tensile
+    instability, in the pressure form of the force (adds to p_i + p_j): (R_i + R_j) f^4,
+    R = eps |p| where p < 0, f = W(r) / W(dx). It repels neighbours in stretched liquid, where
+    particles would otherwise clump into pairs and a thin ligament tears at the particle scale."""
+    ri = 0.0
+    rj = 0.0
+    if pi < 0.0:
+        ri = -eps * pi
+    if pj < 0.0:
+        rj = -eps * pj
+    f2 = f * f
+    return (ri + rj) * f2 * f2
