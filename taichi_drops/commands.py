@@ -222,8 +222,11 @@ def _finish_sweep(root: Path, rows: list[dict]) -> int:
     wall = sum(r["wall_s"] for r in rows)
     for d, m in maps.items():
         a = m["agreement"]
+        vof = (f", with the 2D VOF reference {a['vof']:.0%} of {a['vof_cases']} cases"
+               if a.get("vof_cases") else "")
         print(f"Delta {d}: {m['cases']} cases, agreement with Ashgriz-Poo {a['plain']:.0%}, "
-              f"with the boundaries rescaled to 2D {a['rescaled']:.0%}; map {root / m['file']}")
+              f"with the boundaries rescaled to 2D {a['rescaled']:.0%}{vof}; map "
+              f"{root / m['file']}")
     print(f"{len(rows)} cases ({failed} failed), case wall time {wall:.0f} s in all; table "
           f"{root / 'results.csv'}")
     return 0 if not failed else 1

@@ -90,6 +90,28 @@ def agreement(rows: Sequence[dict], delta: float, rescale: bool) -> float:
     return float(np.mean([r["outcome"] == p for r, p in zip(rows, pred, strict=True)]))
 
 
+def vof_points(delta: float) -> list[tuple[float, float, str]]:
+    """(We, x, outcome) of the 2D VOF reference runs (taichi_drops/reference) at this Delta."""
+    from . import reference
+
+    if abs(delta - 1.0) > 1e-9:  # every reference run is of equal drops
+        return []
+    seen = {}
+    for name in reference.names():
+        r = reference.load(name)
+        seen.setdefault((r.we, r.x), r.outcome)
+    return [(we, x, o) for (we, x), o in sorted(seen.items())]
+
+
+def vof_agreement(rows: Sequence[dict], delta: float) -> tuple[float, int]:
+    """Share of the cases at a reference point whose outcome is the reference's, and how many
+    cases that is (None, 0 where none lies at a reference point)."""
+    ref = {(round(we, 6), round(x, 6)): o for we, x, o in vof_points(delta)}
+    hits = [r["outcome"] == ref[(round(r["we"], 6), round(r["x"], 6))] for r in rows
+            if (round(r["we"], 6), round(r["x"], 6)) in ref]
+    return (float(np.mean(hits)) if hits else None), len(hits)
+
+
 def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dict:
     """The regime map (PNG): one marker per case and outcome, A&P boundaries plain (solid) and
     rescaled to 2D (dashed); returns the marker counts by outcome and the agreement scores."""
@@ -126,13 +148,22 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
         if r.get("n_satellites"):
             ax.annotate(f"+{r['n_satellites']}", (r["x"], r["we"]), xytext=(5, 4),
                         textcoords="offset points", fontsize=7, zorder=4)
-    scores = dict(plain=agreement(rows, delta, False), rescaled=agreement(rows, delta, True))
+    pts = vof_points(delta)
+    for k, (we, x, o) in enumerate(pts):  # the VOF reference: large open markers
+        mk, col, _ = MARKERS.get(o, MARKERS["unsettled"])
+        ax.scatter([x], [we], marker=mk, s=260, facecolors="none", edgecolors=col,
+                   linewidths=1.6, zorder=2,
+                   label="2D VOF reference (Gerris), open markers" if k == 0 else None)
+    vof, n_vof = vof_agreement(rows, delta)
+    scores = dict(plain=agreement(rows, delta, False), rescaled=agreement(rows, delta, True),
+                  vof=vof, vof_cases=n_vof)
     ax.set_xlim(-0.03, 1.0)
     ax.set_ylim(0, we_hi)
     ax.set_xlabel("impact parameter x")
     ax.set_ylabel("Weber number We")
+    vof_txt = f", {vof:.0%} of {n_vof} (2D VOF)" if n_vof else ""
     ax.set_title(title or f"regime map, Delta = {delta:g}: agreement {scores['plain']:.0%} "
-                 f"(A&P), {scores['rescaled']:.0%} (rescaled to 2D)", fontsize=10)
+                 f"(A&P), {scores['rescaled']:.0%} (rescaled to 2D){vof_txt}", fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
               title="+N: satellites; tint: 2D-rescaled prediction", title_fontsize=6.5)
     fig.tight_layout()

@@ -46,6 +46,14 @@ def test_predict_and_agreement():
     assert regime.agreement(rows, 1.0, rescale=True) == pytest.approx(1.0)
 
 
+def test_agreement_with_the_vof_reference_where_it_has_the_case():
+    rows = [dict(we=30, x=0.0, outcome="transverse_separation"),  # the reference's outcome
+            dict(we=53, x=0.8, outcome="coalescence"),  # the reference: stretching
+            dict(we=10, x=0.5, outcome="coalescence")]  # no reference run here
+    assert regime.vof_agreement(rows, 1.0) == (0.5, 2)
+    assert regime.vof_agreement(rows, 0.5) == (None, 0)  # every reference is of equal drops
+
+
 def test_plot_holds_the_markers(tmp_path):
     rows = [dict(we=we, x=x, outcome=o) for we, x, o in
             [(30, 0, "reflexive_separation"), (53, 0.8, "stretching_separation"),
@@ -72,7 +80,8 @@ def test_tiny_sweep_on_a_local_dask_cluster(tmp_path):
     assert {(r["we"], r["x"]) for r in rows} == {(20, 0), (20, 0.6), (60, 0), (60, 0.6)}
     assert (out / "results.csv").read_text().count("\n") == 5
     m = json.loads((out / "regime-map.json").read_text())["1"]
-    assert m["cases"] == 4 and set(m["agreement"]) == {"plain", "rescaled"}
+    assert m["cases"] == 4
+    assert set(m["agreement"]) == {"plain", "rescaled", "vof", "vof_cases"}
     assert (out / "regime-map.png").is_file()
     assert cli.main(["regime-map", str(out)]) == 0  # redraw without rerunning
 
