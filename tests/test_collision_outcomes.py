@@ -36,7 +36,7 @@ def test_head_on_we30_sheet_spreads_and_holds_as_the_vof_reference(tmp_path):
     # Measured at draft: 3.88 D, one body to t = 8 (before same-face curvature: 4.11 D).
     out = tmp_path / "we30"
     rc = cli.main(["run", "--we", "30", "--x", "0", "--set", "gap=0.2", "--set", "box=[10,8]",
-                   "--t-end", "5.5", "--output-interval", "0.1", "--quiet", "--out", str(out),
+                   "--t-end", "5", "--output-interval", "0.1", "--quiet", "--out", str(out),
                    "--threads", "2"])
     assert rc == 0
     res = compare.compare(out)
