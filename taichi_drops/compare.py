@@ -29,7 +29,7 @@ WIDEN, SINGLE_TOL, AREA_TOL, SPEED_TOL, SAT_FACTOR, DEBRIS_MAX = 0.05, 0.15, 0.1
 
 
 def run_series(path: str | Path) -> dict:
-    """Shape series of a run folder (every snapshot) and its end state."""
+    """Shape series of a run folder (every snapshot) and the fragments of the last one."""
     run = open_run(path)
     cfg = run.config
     box = cfg["box"]
@@ -41,9 +41,8 @@ def run_series(path: str | Path) -> dict:
         frags = shape.fragments(snap, box)
         rows.append(shape.row(snap["t"] - shift, frags))
     series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
-    snap = run.snapshot(len(run) - 1)
     return dict(config=cfg, series=series, frags=frags, shift=shift, box=box,
-                outcome=(run.outcome or {}).get("outcome"), last=snap)
+                outcome=(run.outcome or {}).get("outcome"))
 
 
 def _range_row(case: str, q: str, measured: float | None, values: list[float | None],
@@ -140,8 +139,6 @@ def figure(res: dict, path: str | Path, n_panels: int = 8) -> Path:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .io import open_run
 
     got, ref = res["got"], res["ref"]
     run = open_run(res["run"])

@@ -18,7 +18,7 @@ from . import timestep
 from .config import Config
 from .initial import lattice_box
 from .sph import continuity, eos, pressure, shift, surface_tension, viscosity
-from .sph.kernel import SUPPORT, dw, dw_bar, lattice_sum_table, sigma0, w, w_bar
+from .sph.kernel import SUPPORT, dw, dw_bar, lattice_sum_table, sigma0, w, w_bar, w_np
 from .sph.neighbors import CellGrid
 from .state import LIQUID, ParticleState
 
@@ -66,7 +66,9 @@ class Solver:
         self.corrected = cfg.curvature_operator == "corrected"
         self.faces = cfg.curvature_faces == "same-face"
         self.tensile = float(cfg.tensile_control)
-        self.h_factor = float(cfg.h_factor)
+        # W(dx, h) of the artificial stress: the liquid keeps the finest spacing and h (ASR
+        # adapts the gas only), so it is one number
+        self.w_dx = float(w_np(cfg.dx, cfg.h))
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
@@ -117,9 +119,10 @@ class Solver:
         curvature and its smoothing: across such a film the normals flip, and their divergence
         is a false curvature of about 2 / thickness that squeezes the film (Taylor-Culick, 2
         particles across: |kappa| 9 on the flat sheet, 0 with same-face)."""
-        ok = P_n_valid = self.state.P[j].n.norm_sqr() > 0.0
+        nj = self.state.P[j].n
+        ok = nj.norm_sqr() > 0.0
         if ti.static(self.faces):
-            ok = P_n_valid and self.state.P[i].n.dot(self.state.P[j].n) > 0.0
+            ok = ok and self.state.P[i].n.dot(nj) > 0.0
         return ok
 
     @ti.func
@@ -307,8 +310,7 @@ class Solver:
                                          self.riemann_p)
             if ti.static(self.tensile > 0.0):
                 if same and P[i].phase == LIQUID:
-                    dp = 0.5 * (P[i].h + P[j].h) / self.h_factor
-                    f = self.W(r, i, j, 1.0) / self.W(dp, i, j, 1.0)
+                    f = self.W(r, i, j, 1.0) / self.w_dx
                     pij += pressure.artificial_stress(P[i].p, P[j].p, f, self.tensile)
             ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i below
             uij = P[i].u - P[j].u

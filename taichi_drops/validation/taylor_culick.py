@@ -34,12 +34,11 @@ from ..state import LIQUID
 from . import Result
 
 
-def _rim_centre(thick: np.ndarray, edges: np.ndarray, H: float) -> float:
+def _rim_centre(thick: np.ndarray, mid: np.ndarray, H: float) -> float:
     """Centroid of the thickness in excess of 1.2 H over the run of bins round the thickest
     one (the rim; capillary waves ahead of it stay under 1.2 H); the thickest bin if none."""
-    mid = 0.5 * (edges[:-1] + edges[1:])
     k = int(np.argmax(thick))
-    ex = np.maximum(thick / (edges[1] - edges[0]) * 0.5 - 1.2 * H, 0.0)  # two ends folded
+    ex = np.maximum(thick - 1.2 * H, 0.0)
     if ex[k] <= 0.0:
         return float(mid[k])
     lo, hi = k, k
@@ -89,13 +88,12 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
         xs = s["x"][body, 0]
         ts.append(t)
         half.append(0.5 * (xs.max() - xs.min()) / H)
-        # the rim's centre, both ends folded together: liquid area per bin of one spacing
-        # along |x - centre| (three-bin running mean), see _rim_centre
+        # the rim's centre, both ends folded together: the thickness of one end per bin of
+        # one spacing along |x - centre| (particles x dx^2 / dx / 2 ends; three-bin mean)
         ax = np.abs(s["x"][body, 0] - centre[0])
-        area = np.full(int(body.sum()), dx * dx)
         edges = np.arange(0.0, ax.max() + 2 * dx, dx)
-        thick = np.convolve(np.histogram(ax, edges, weights=area)[0], np.ones(3) / 3, "same")
-        rim_x.append(_rim_centre(thick, edges, H) / H)
+        thick = np.convolve(np.histogram(ax, edges)[0] * 0.5 * dx, np.ones(3) / 3, "same")
+        rim_x.append(_rim_centre(thick, 0.5 * (edges[:-1] + edges[1:]), H) / H)
         if t_rupture is None and sum(1 for f in frags if f.n >= 5) >= 2:
             t_rupture = t
             break
