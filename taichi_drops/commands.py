@@ -121,6 +121,9 @@ def render(args: argparse.Namespace) -> int:
         run = io.open_run(args.run)
     except OSError as e:
         raise ConfigError(str(e)) from None
+    if run.dropped:
+        print(f"taichi-drops: render: left out {len(run.dropped)} damaged snapshot(s): "
+              f"{', '.join(run.dropped[:5])}", file=sys.stderr)
     if len(run) == 0:
         raise ConfigError(f"run: {run.path} holds no snapshots")
     default = f"strip-{'-'.join(fields)}.png" if args.strip else f"movie-{'-'.join(fields)}.mp4"
@@ -244,10 +247,21 @@ def regime_map(args: argparse.Namespace) -> int:
 
 def _drive(job, out: Path, args: argparse.Namespace, resume: bool) -> int:
     """Run ``job`` writing ``out``; signals leave a checkpoint and a resume hint."""
-    from .collision import Interrupted
-    from .driver import SIGNAL_STATUS, RunOutput, stop_on_signals
+    from .driver import RunOutput
 
     files = RunOutput(out, job, resume=resume)
+    for note in files.writer.recovered:
+        print(f"taichi-drops: resume: dropped {note}", file=sys.stderr)
+    try:
+        return _drive_files(job, out, args, files)
+    finally:
+        files.release()
+
+
+def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
+    from .collision import Interrupted
+    from .driver import SIGNAL_STATUS, stop_on_signals
+
     status = 0
     with stop_on_signals() as check:
         try:

@@ -2,7 +2,9 @@
 
 Output folder:
   config.json       the validated config (written first; identifies the run)
-  run.h5 / run.xmf  snapshots every output_interval, diagnostics, outcome (io.py)
+  run.h5 / run.xmf  index of the snapshots, diagnostics, outcome (io.py)
+  snapshots/        one file per snapshot, every output_interval
+  .lock             held (flock) by the process writing the folder
   checkpoint.h5     every checkpoint_interval and on SIGINT/SIGTERM (atomic)
   diagnostics.json  the diagnostics time series
   summary.json      inputs, outcome, fragments, errors, timings (written last)
@@ -19,7 +21,7 @@ from pathlib import Path
 from . import config as config_mod
 from .collision import CollisionRun, Interrupted
 from .config import ConfigError
-from .io import RunWriter, atomic_write_text, read_checkpoint, write_checkpoint
+from .io import FolderLock, RunWriter, atomic_write_text, read_checkpoint, write_checkpoint
 
 SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -29,17 +31,29 @@ class RunOutput:
         self.out, self.job = out, job
         cfg = job.cfg
         out.mkdir(parents=True, exist_ok=True)
-        self.cfg_dict = config_mod.to_dict(cfg)
+        self.lock = FolderLock(out)  # before anything in the folder is touched
+        try:
+            self._prepare(resume)
+        except BaseException:
+            self.lock.release()
+            raise
+        t = job.sim.t
+        self.last_out = math.floor(t / cfg.output_interval + 1e-9) if resume else -1
+        self.last_ckpt = math.floor(t / cfg.checkpoint_interval + 1e-9) if resume else 0
+
+    def _prepare(self, resume: bool) -> None:
+        out = self.out
+        self.cfg_dict = config_mod.to_dict(self.job.cfg)
         if not resume:
             for stale in ("checkpoint.h5", "summary.json", "diagnostics.json"):
                 (out / stale).unlink(missing_ok=True)
             atomic_write_text(out / "config.json", json.dumps(self.cfg_dict, indent=2))
         self.writer = RunWriter(out / "run.h5", self.cfg_dict, resume=resume)
-        t = job.sim.t
         if resume:
-            self.writer.drop_after(t)
-        self.last_out = math.floor(t / cfg.output_interval + 1e-9) if resume else -1
-        self.last_ckpt = math.floor(t / cfg.checkpoint_interval + 1e-9) if resume else 0
+            self.writer.drop_after(self.job.sim.t)
+
+    def release(self) -> None:
+        self.lock.release()
 
     def on_analysis(self, job: CollisionRun) -> None:
         t, cfg = job.sim.t, job.cfg
@@ -70,6 +84,7 @@ class RunOutput:
         self.writer.close()
         atomic_write_text(self.out / "diagnostics.json", _dumps(self.job.rows))
         atomic_write_text(self.out / "summary.json", _dumps(summary))
+        self.release()
 
 
 def _dumps(obj) -> str:

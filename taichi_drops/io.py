@@ -1,28 +1,37 @@
-"""Run files: one HDF5 file per run with an XDMF sidecar for ParaView, and checkpoints.
+"""Run files: a run index with one file per snapshot, an XDMF sidecar for ParaView, and
+checkpoints. Every file is written under a temporary name and renamed into place, so a kill at
+any moment (or a full disk) leaves each file either as it was or complete.
 
+``snapshots/NNNNNN.h5``
+  one snapshot (attrs t, step, n): one dataset per particle field, x (n x 2), u (n x 2), p,
+  rho, m, h, phase, tag, fragment (liquid fragment label, -1 in the gas), pid, index; particle
+  counts differ between snapshots (adaptive resolution splits and merges).
 ``run.h5``
-  attrs: ``config`` (JSON of the validated config), ``code_version``, ``created``, and at the
-  end ``outcome`` (JSON of summary.json);
-  ``snapshots/NNNNNN`` groups (attrs t, step, n) holding one dataset per particle field:
-  x (n x 2), u (n x 2), p, rho, m, h, phase, tag, fragment (liquid fragment label, -1 in the
-  gas), pid; particle counts differ between snapshots (adaptive resolution splits and merges);
-  ``diagnostics`` group: one dataset per column of the diagnostics time series.
-Every snapshot is flushed when written, so after a kill the file holds every snapshot written
-before it. ``run.xmf`` (XDMF 3, a temporal collection of polyvertex grids) is rewritten
-atomically after each snapshot.
+  the index, rewritten whole after each snapshot: attrs ``config`` (JSON of the validated
+  config), ``code_version``, ``created``, and at the end ``outcome`` (JSON of summary.json);
+  ``snapshots/NNNNNN`` external links to the snapshot files (h5py and ParaView follow them:
+  ``f["snapshots"]["000003"]["x"]`` reads as before); ``diagnostics`` group: one dataset per
+  column of the diagnostics time series.
+``run.xmf`` (XDMF 3, a temporal collection of polyvertex grids) points at the snapshot files.
+A snapshot file that is missing or damaged is skipped by the reader, which says so.
 
 ``checkpoint.h5``: everything needed to continue (the whole particle pool, the clocks, the
-diagnostics and the outcome tracker), written to a temporary file and renamed over the old
-one, so the previous checkpoint survives any failure while writing.
+diagnostics and the outcome tracker), written the same way, so the previous checkpoint
+survives any failure while writing.
+
+No file is opened through a symbolic link: temporary names are created afresh (O_EXCL,
+O_NOFOLLOW) and renamed over the final name, which replaces a link, never its target.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
+import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +43,9 @@ from .config import ConfigError
 
 FIELDS = ("x", "u", "p", "rho", "m", "h", "phase", "tag", "label", "pid")
 NAMES = {"label": "fragment"}  # record field -> name in the file
+SNAPSHOTS = "snapshots"  # folder of the snapshot files, beside run.h5
+_SNAP = re.compile(r"^\d{6}\.h5$")
+WRITE_ERRORS = (OSError, RuntimeError, ValueError)  # h5py raises all three on a full disk
 
 
 class RunFileError(OSError):
@@ -44,99 +56,244 @@ def _json(obj: Any) -> str:
     return json.dumps(obj, default=lambda v: v.tolist() if hasattr(v, "tolist") else float(v))
 
 
+def fresh(path: Path) -> Path:
+    """Create ``path`` as a new empty regular file: whatever was there (a stale temporary
+    file, a planted symbolic link) is removed first, and O_EXCL | O_NOFOLLOW refuse anything
+    that appears in between."""
+    if os.path.lexists(path):
+        os.unlink(path)
+    os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644))
+    return path
+
+
+def _what(e: BaseException) -> str:
+    return getattr(e, "strerror", None) or str(e) or type(e).__name__
+
+
+def write_h5(path: Path, fill, what: str) -> None:
+    """Write an HDF5 file atomically: ``fill(f)`` writes into a fresh temporary file, which is
+    then renamed over ``path``; on any failure the temporary file is removed and ``path`` is
+    as it was."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        fresh(tmp)
+        with h5py.File(tmp, "w") as f:
+            fill(f)
+        os.replace(tmp, path)
+    except WRITE_ERRORS as e:
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise RunFileError(f"{what}: cannot write {path} ({_what(e)})") from None
+
+
+@dataclass
+class _Entry:
+    name: str
+    t: float
+    n: int
+    types: dict[str, tuple[str, int, int]]  # dataset -> (kind, itemsize, ndim)
+
+
 class RunWriter:
-    """Appends snapshots and diagnostics to ``run.h5`` and keeps ``run.xmf`` current."""
+    """Adds snapshots and diagnostics to a run folder and keeps ``run.h5`` and ``run.xmf``
+    current (module docstring)."""
 
     def __init__(self, path: str | Path, config: dict, resume: bool = False):
         self.path = Path(path)
+        self.dir = self.path.parent / SNAPSHOTS
         self.xmf = self.path.with_suffix(".xmf")
+        self.attrs = dict(config=_json(config), code_version=__version__,
+                          created=time.strftime("%Y-%m-%dT%H:%M:%S"))
+        self.entries: list[_Entry] = []
+        self.rows: list[dict] = []
+        self.outcome: str | None = None
+        self.recovered: list[str] = []  # what resume found damaged and dropped
+        if self.dir.is_symlink() or (self.dir.exists() and not self.dir.is_dir()):
+            raise RunFileError(f"output: {self.dir} is not a plain folder; refusing to write "
+                               "through it")
         try:
-            if resume and self.path.exists():
-                self.f = h5py.File(self.path, "a")
+            self.dir.mkdir(exist_ok=True)
+            if resume:
+                self._recover()
             else:
-                self.f = h5py.File(self.path, "w")
-                self.f.attrs["config"] = _json(config)
-                self.f.attrs["code_version"] = __version__
-                self.f.attrs["created"] = time.strftime("%Y-%m-%dT%H:%M:%S")
-                self.f.create_group("snapshots")
-                self.f.flush()
+                for p in self.dir.iterdir():  # a previous run's snapshots (--overwrite)
+                    if _SNAP.match(p.name) or p.name.endswith(".h5.tmp"):
+                        p.unlink()
         except OSError as e:
-            raise RunFileError(f"output: cannot write {self.path} ({e})") from None
+            raise RunFileError(f"output: cannot prepare {self.dir} ({_what(e)})") from None
+        self._commit()
 
+    # ---- writing ------------------------------------------------------------------------
     def snapshot(self, t: float, step: int, arrays: dict[str, np.ndarray]) -> None:
-        g = self.f["snapshots"]
-        name = f"{max((int(k) for k in g), default=-1) + 1:06d}"
-        try:
-            s = g.create_group(name)
-            s.attrs.update(t=float(t), step=int(step), n=len(arrays["x"]))
-            for k in FIELDS:
-                s.create_dataset(NAMES.get(k, k), data=arrays[k])
-            s.create_dataset("index", data=np.arange(len(arrays["x"]), dtype=np.int32))
-            self.f.flush()
-            self._write_xmf()
-        except OSError as e:
-            raise RunFileError(f"output: cannot write a snapshot to {self.path} ({e})") from None
+        name = f"{max((int(e.name) for e in self.entries), default=-1) + 1:06d}"
+        n = len(arrays["x"])
+        data = {NAMES.get(k, k): np.asarray(arrays[k]) for k in FIELDS}
+        data["index"] = np.arange(n, dtype=np.int32)
+
+        def fill(f):
+            f.attrs.update(t=float(t), step=int(step), n=n)
+            for k, v in data.items():
+                f.create_dataset(k, data=v)
+
+        write_h5(self.dir / f"{name}.h5", fill, "output")
+        self.entries.append(_Entry(name, float(t), n, {k: (v.dtype.kind, v.dtype.itemsize,
+                                                           v.ndim) for k, v in data.items()}))
+        self._commit()
 
     @property
     def last_t(self) -> float:
-        g = self.f["snapshots"]
-        return max((float(s.attrs["t"]) for s in g.values()), default=-math.inf)
+        return max((e.t for e in self.entries), default=-math.inf)
 
     def drop_after(self, t: float) -> None:
         """Remove snapshots later than ``t`` (a resumed run writes them again)."""
-        g = self.f["snapshots"]
-        for name in [n for n, s in g.items() if float(s.attrs["t"]) > t + 1e-12]:
-            del g[name]
-        self.f.flush()
-        self._write_xmf()
+        late = [e for e in self.entries if e.t > t + 1e-12]
+        self.entries = [e for e in self.entries if e.t <= t + 1e-12]
+        self._commit()
+        for e in late:
+            (self.dir / f"{e.name}.h5").unlink(missing_ok=True)
 
     def diagnostics(self, rows: list[dict]) -> None:
-        if "diagnostics" in self.f:
-            del self.f["diagnostics"]
-        g = self.f.create_group("diagnostics")
-        for k in rows[0] if rows else ():
-            v = [r[k] for r in rows]
-            g.create_dataset(k, data=np.array(v, dtype=h5py.string_dtype()) if isinstance(
-                v[0], str) else np.asarray(v, dtype=float))
-        self.f.flush()
+        self.rows = list(rows)
+        self._commit()
 
     def finish(self, summary: dict) -> None:
-        self.f.attrs["outcome"] = _json(summary)
-        self.f.flush()
+        self.outcome = _json(summary)
+        self._commit()
 
     def close(self) -> None:
-        if self.f.id.valid:
-            self.f.close()
+        """Nothing stays open between writes."""
 
-    def _write_xmf(self) -> None:
-        h5 = self.path.name
+    def _commit(self) -> None:
+        """Rewrite the index ``run.h5`` (then ``run.xmf``) from what this writer holds."""
+        def fill(f):
+            f.attrs.update(self.attrs)
+            if self.outcome is not None:
+                f.attrs["outcome"] = self.outcome
+            g = f.create_group("snapshots")
+            for e in self.entries:
+                g[e.name] = h5py.ExternalLink(f"{SNAPSHOTS}/{e.name}.h5", "/")
+            d = f.create_group("diagnostics")
+            for k in self.rows[0] if self.rows else ():
+                v = [r.get(k, math.nan) for r in self.rows]
+                d.create_dataset(k, data=np.array(v, dtype=h5py.string_dtype()) if isinstance(
+                    v[0], str) else np.asarray(v, dtype=float))
+
+        write_h5(self.path, fill, "output")
+        atomic_write_text(self.xmf, self._xmf_text())
+
+    # ---- resume -------------------------------------------------------------------------
+    def _recover(self) -> None:
+        """Take over the snapshots of an earlier writer: those the index lists and whose
+        files read back whole; files of an older single-file run.h5 are split out first."""
+        names: list[str] = []
+        try:
+            with h5py.File(self.path, "r") as f:
+                self.attrs.update({k: f.attrs[k] for k in ("config", "code_version", "created")
+                                   if k in f.attrs})
+                for name in sorted(f.get("snapshots", {})):
+                    link = f["snapshots"].get(name, getlink=True)
+                    if isinstance(link, h5py.HardLink):  # the single-file layout (to 0.x)
+                        self._split_out(f["snapshots"][name], name)
+                    names.append(name)
+                if "diagnostics" in f:
+                    g = f["diagnostics"]
+                    cols = {k: g[k][()] for k in g}
+                    n = min((len(v) for v in cols.values()), default=0)
+                    self.rows = [{k: (v[i].decode() if isinstance(v[i], bytes) else
+                                      float(v[i])) for k, v in cols.items()} for i in range(n)]
+        except (OSError, KeyError, ValueError, RuntimeError):
+            names = sorted(p.stem for p in self.dir.iterdir() if _SNAP.match(p.name))
+            self.recovered.append(f"{self.path.name} was unreadable: rebuilt from "
+                                  f"{len(names)} snapshot files")
+        for name in names:
+            e = _read_entry(self.dir / f"{name}.h5", name)
+            if e is None:
+                self.recovered.append(f"snapshot {name} (damaged or missing)")
+            else:
+                self.entries.append(e)
+
+    def _split_out(self, g: h5py.Group, name: str) -> None:
+        def fill(f):
+            f.attrs.update(dict(g.attrs))
+            for k in g:
+                f.create_dataset(k, data=g[k][()])
+
+        write_h5(self.dir / f"{name}.h5", fill, "output")
+
+    # ---- ParaView sidecar ---------------------------------------------------------------
+    def _xmf_text(self) -> str:
         grids = []
-        for name, s in self.f["snapshots"].items():
-            n = int(s.attrs["n"])
+        for e in self.entries:
+            h5 = f"{SNAPSHOTS}/{e.name}.h5"
+            n = e.n
             at = []
             for k in FIELDS:  # x again as an attribute: readers that take one geometry
                 # for the whole series (meshio) still get every snapshot's positions
                 key = NAMES.get(k, k)
-                vec = s[key].ndim == 2
-                typ = "NumberType=\"Int\" Precision=\"4\"" if s[key].dtype.kind == "i" else \
-                    f"NumberType=\"Float\" Precision=\"{s[key].dtype.itemsize}\""
-                dims = f"{n} 2" if vec else f"{n}"
+                kind, size, ndim = e.types[key]
+                typ = "NumberType=\"Int\" Precision=\"4\"" if kind == "i" else \
+                    f"NumberType=\"Float\" Precision=\"{size}\""
+                dims = f"{n} 2" if ndim == 2 else f"{n}"
                 at.append(f'<Attribute Name="{key}" AttributeType='
-                          f'"{"Vector" if vec else "Scalar"}" Center="Node"><DataItem '
-                          f'Dimensions="{dims}" {typ} Format="HDF">{h5}:/snapshots/{name}/{key}'
+                          f'"{"Vector" if ndim == 2 else "Scalar"}" Center="Node"><DataItem '
+                          f'Dimensions="{dims}" {typ} Format="HDF">{h5}:/{key}'
                           f"</DataItem></Attribute>")
-            xt = f'NumberType="Float" Precision="{s["x"].dtype.itemsize}"'
+            xt = f'NumberType="Float" Precision="{e.types["x"][1]}"'
             grids.append(
-                f'<Grid Name="t{name}" GridType="Uniform"><Time Value="{s.attrs["t"]:.9g}"/>'
+                f'<Grid Name="t{e.name}" GridType="Uniform"><Time Value="{e.t:.9g}"/>'
                 f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" '
                 f'NodesPerElement="1"><DataItem Dimensions="{n}" NumberType="Int" Precision="4" '
-                f'Format="HDF">{h5}:/snapshots/{name}/index</DataItem></Topology>'
+                f'Format="HDF">{h5}:/index</DataItem></Topology>'
                 f'<Geometry GeometryType="XY"><DataItem Dimensions="{n} 2" {xt} Format="HDF">'
-                f"{h5}:/snapshots/{name}/x</DataItem></Geometry>{''.join(at)}</Grid>")
-        text = ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain><Grid Name="particles" '
+                f"{h5}:/x</DataItem></Geometry>{''.join(at)}</Grid>")
+        return ('<?xml version="1.0" ?>\n<Xdmf Version="3.0"><Domain><Grid Name="particles" '
                 'GridType="Collection" CollectionType="Temporal">\n' + "\n".join(grids) +
                 "\n</Grid></Domain></Xdmf>\n")
-        atomic_write_text(self.xmf, text)
+
+
+def _read_entry(path: Path, name: str) -> _Entry | None:
+    """The index entry of one snapshot file, or None when it does not read back whole."""
+    try:
+        with h5py.File(path, "r") as f:
+            keys = [NAMES.get(k, k) for k in FIELDS] + ["index"]
+            n = int(f.attrs["n"])
+            types = {}
+            for k in keys:
+                d = f[k]
+                if d.shape[0] != n:
+                    return None
+                types[k] = (d.dtype.kind, d.dtype.itemsize, d.ndim)
+            return _Entry(name, float(f.attrs["t"]), n, types)
+    except (OSError, KeyError, ValueError, RuntimeError):
+        return None
+
+
+class FolderLock:
+    """An exclusive lock of a run folder for as long as one process writes it (``flock`` on
+    ``.lock``, released by the kernel when the process dies, so kill -9 leaves no stale lock)."""
+
+    def __init__(self, out: Path):
+        self.path = out / ".lock"
+        try:
+            self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as e:
+            raise RunFileError(f"output: cannot lock {out} ({_what(e)})") from None
+        try:
+            fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            other = os.pread(self.fd, 64, 0).decode(errors="replace").strip() or "unknown"
+            os.close(self.fd)
+            raise ConfigError(f"out: {out} is being written by another taichi-drops process "
+                              f"(pid {other}); wait for it or choose another --out") from None
+        os.ftruncate(self.fd, 0)
+        os.pwrite(self.fd, f"{os.getpid()}\n".encode(), 0)
+
+    def release(self) -> None:
+        if self.fd >= 0:
+            os.close(self.fd)  # closing the descriptor drops the flock
+            self.fd = -1
 
 
 def holds_run(out: Path, cfg_dict: dict) -> bool:
@@ -165,17 +322,24 @@ def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
 def atomic_write_text(path: Path, text: str) -> None:
     tmp = path.with_name(path.name + ".tmp")
     try:
-        tmp.write_text(text)
+        fresh(tmp)
+        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
         os.replace(tmp, path)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise RunFileError(f"output: cannot write {path} ({e.strerror or e})") from None
+        try:
+            tmp.unlink(missing_ok=True)
+        except OSError:
+            pass
+        raise RunFileError(f"output: cannot write {path} ({_what(e)})") from None
 
 
 # ---------------------------------------------------------------------------------------------
 @dataclass
 class Run:
-    """A run file opened for reading: config, snapshots (numpy arrays), diagnostics, outcome."""
+    """A run opened for reading: config, snapshots (numpy arrays), diagnostics, outcome.
+    ``dropped`` names the snapshots that were listed but did not read back whole."""
 
     path: Path
     config: dict
@@ -183,13 +347,15 @@ class Run:
     times: np.ndarray
     diagnostics: dict[str, np.ndarray]
     outcome: dict | None
+    names: list[str] = field(default_factory=list)
+    dropped: list[str] = field(default_factory=list)
 
     def __len__(self) -> int:
         return len(self.times)
 
     def snapshot(self, k: int) -> dict[str, np.ndarray]:
         with h5py.File(self.path, "r") as f:
-            g = f["snapshots"][sorted(f["snapshots"])[k]]
+            g = f["snapshots"][self.names[k]]
             out = {key: g[key][()] for key in g}
             out["t"] = float(g.attrs["t"])
             return out
@@ -200,40 +366,50 @@ class Run:
 
 
 def open_run(path: str | Path) -> Run:
-    """Open ``run.h5`` (or the folder holding it) for reading."""
+    """Open ``run.h5`` (or the folder holding it) for reading. Snapshots whose files are
+    missing or damaged are left out and named in ``Run.dropped``."""
     p = Path(path)
     if p.is_dir():
         p = p / "run.h5"
     try:
         with h5py.File(p, "r") as f:
-            names = sorted(f["snapshots"])
-            times = np.array([f["snapshots"][n].attrs["t"] for n in names])
+            names, times, dropped = [], [], []
+            for n in sorted(f["snapshots"]):
+                try:
+                    s = f["snapshots"][n]
+                    t = float(s.attrs["t"])
+                    if s["x"].shape[0] != int(s.attrs["n"]):
+                        raise ValueError
+                except (OSError, KeyError, ValueError, RuntimeError):
+                    dropped.append(n)
+                    continue
+                names.append(n)
+                times.append(t)
             diag = {k: f["diagnostics"][k][()] for k in f["diagnostics"]} \
                 if "diagnostics" in f else {}
             outcome = json.loads(f.attrs["outcome"]) if "outcome" in f.attrs else None
-            return Run(p, json.loads(f.attrs["config"]), str(f.attrs["code_version"]), times,
-                       diag, outcome)
-    except (OSError, KeyError) as e:
-        raise RunFileError(f"run: cannot read {p} ({e})") from None
+            return Run(p, json.loads(f.attrs["config"]), str(f.attrs["code_version"]),
+                       np.array(times), diag, outcome, names, dropped)
+    except (OSError, KeyError, ValueError) as e:
+        raise RunFileError(f"run: cannot read {p} ({_what(e)})") from None
 
 
 # ---------------------------------------------------------------------------------------------
 def write_checkpoint(path: str | Path, pool: dict[str, np.ndarray], meta: dict) -> None:
     """Write the whole pool and ``meta`` (JSON-able) to ``path`` atomically."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
+
+    def fill(f):
+        f.attrs["meta"] = _json(meta)
+        f.attrs["code_version"] = __version__
+        g = f.create_group("pool")
+        for k, v in pool.items():
+            g.create_dataset(k, data=v)
+
     try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["meta"] = _json(meta)
-            f.attrs["code_version"] = __version__
-            g = f.create_group("pool")
-            for k, v in pool.items():
-                g.create_dataset(k, data=v)
-        os.replace(tmp, path)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise RunFileError(f"checkpoint: cannot write {path} ({e}); the previous checkpoint "
-                           "is kept") from None
+        write_h5(path, fill, "checkpoint")
+    except RunFileError as e:
+        raise RunFileError(f"{e}; the previous checkpoint is kept") from None
 
 
 def read_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:

@@ -252,11 +252,12 @@ def test_bad_resume(kind, tmp_path, capsys):
 def test_output_folder_with_a_different_run_is_refused(tmp_path, capsys):
     out = tmp_path / "o"
     assert cli.main([*SMALL, "--max-steps", "1", "--out", str(out), "--threads", "2"]) == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     capsys.readouterr()
     rc = cli.main([*SMALL, "--we", "20", "--max-steps", "1", "--out", str(out), "--threads", "2"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "different run" in err[0]
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # nothing touched
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before  # nothing touched
     assert cli.main([*SMALL, "--we", "20", "--max-steps", "1", "--out", str(out), "--threads",
                      "2", "--overwrite"]) == 0
