@@ -32,6 +32,7 @@ import os
 import re
 import time
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import Any
 
@@ -45,7 +46,6 @@ FIELDS = ("x", "u", "p", "rho", "m", "h", "phase", "tag", "label", "pid")
 NAMES = {"label": "fragment"}  # record field -> name in the file
 SNAPSHOTS = "snapshots"  # folder of the snapshot files, beside run.h5
 _SNAP = re.compile(r"^\d{6}\.h5$")
-WRITE_ERRORS = (OSError, RuntimeError, ValueError)  # h5py raises all three on a full disk
 
 
 class RunFileError(OSError):
@@ -67,25 +67,48 @@ def fresh(path: Path) -> Path:
 
 
 def _what(e: BaseException) -> str:
-    return getattr(e, "strerror", None) or str(e) or type(e).__name__
+    """The cause in a few words, on one line (HDF5's messages span lines and name the C
+    call; the system's reason is inside them)."""
+    if getattr(e, "strerror", None):
+        return e.strerror
+    msg = str(e)
+    m = re.search(r"error message = '([^']+)'", msg)
+    if m:
+        return m.group(1)
+    return msg.strip().splitlines()[0][:200] if msg.strip() else type(e).__name__
 
 
-def write_h5(path: Path, fill, what: str) -> None:
-    """Write an HDF5 file atomically: ``fill(f)`` writes into a fresh temporary file, which is
-    then renamed over ``path``; on any failure the temporary file is removed and ``path`` is
-    as it was."""
+def write_bytes(path: Path, data: bytes, what: str) -> None:
+    """Write ``data`` to a fresh temporary file, sync it and rename it over ``path``; on any
+    failure the temporary file is removed and ``path`` is as it was."""
     tmp = path.with_name(path.name + ".tmp")
     try:
         fresh(tmp)
-        with h5py.File(tmp, "w") as f:
-            fill(f)
+        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW)
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+            os.fsync(fd)
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
-    except WRITE_ERRORS as e:
+    except OSError as e:
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
             pass
         raise RunFileError(f"{what}: cannot write {path} ({_what(e)})") from None
+
+
+def write_h5(path: Path, fill, what: str) -> None:
+    """Write an HDF5 file atomically: ``fill(f)`` builds it in memory (so HDF5 itself never
+    meets a failing disk: a full one made h5py crash while closing), then
+    :func:`write_bytes`."""
+    buf = BytesIO()
+    with h5py.File(buf, "w") as f:
+        fill(f)
+    write_bytes(path, buf.getvalue(), what)
 
 
 @dataclass
@@ -320,19 +343,7 @@ def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        fresh(tmp)
-        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW)
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except OSError as e:
-        try:
-            tmp.unlink(missing_ok=True)
-        except OSError:
-            pass
-        raise RunFileError(f"output: cannot write {path} ({_what(e)})") from None
+    write_bytes(path, text.encode(), "output")
 
 
 # ---------------------------------------------------------------------------------------------

@@ -138,6 +138,9 @@ class Simulation:
         """Stop at once on an unphysical state: the message names time, step, quantity and
         particle count."""
         where = f"at t = {self.t:.4g} (step {self.step}) with {self.n} particles"
+        if info.get("nonfinite"):
+            raise BlowUp(f"blow-up {where}: {info['nonfinite']} particle(s) with a non-finite "
+                         "position, velocity, density or pressure (NaN or inf)")
         bad = [k for k in ("u_max", "a_max", "f_max", "rho_dev_liquid", "rho_dev_gas") if not
                math.isfinite(info[k])]
         if bad:

@@ -77,7 +77,7 @@ class Solver:
                                  "liquid-tangential": 2}[cfg.shift_interface]
         self.net_fix = self.st_on and cfg.csf_net_force == "remove"
         self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
-        self.stats = [ti.field(float, ()) for _ in range(7)]
+        self.stats = [ti.field(float, ()) for _ in range(8)]
         self.totals = ti.field(float, 8)
 
     # ------------------------------------------------------------------------------------
@@ -395,7 +395,7 @@ class Solver:
     def _reduce_stats(self):
         P = ti.static(self.state.P)
         S = ti.static(self.stats)
-        for k in ti.static(range(7)):
+        for k in ti.static(range(8)):
             S[k][None] = 0.0
         S[3][None] = 1e30
         for i in range(self.state.n_active[None]):  # 0-d targets: thread-local reductions
@@ -403,6 +403,10 @@ class Solver:
             ti.atomic_max(S[1][None], P[i].a.norm())
             ti.atomic_max(S[2][None], P[i].f.norm())
             ti.atomic_min(S[3][None], P[i].h)
+            # max reductions skip NaN: count non-finite records explicitly
+            q = P[i].x.sum() + P[i].u.sum() + P[i].rho + P[i].p
+            if ti.math.isnan(q) or ti.math.isinf(q):
+                S[7][None] += 1.0
             ti.atomic_max(S[4][None], self.mu(i) / P[i].rho)
             dev = ti.abs(P[i].rho / P[i].rho0 - 1.0)
             if P[i].phase == LIQUID:
@@ -414,7 +418,7 @@ class Solver:
         self._reduce_stats()
         s = [float(f[None]) for f in self.stats]
         return dict(u_max=s[0], a_max=s[1], f_max=s[2], h_min=s[3], nu_max=s[4],
-                    rho_dev_liquid=s[5], rho_dev_gas=s[6])
+                    rho_dev_liquid=s[5], rho_dev_gas=s[6], nonfinite=int(s[7]))
 
     @ti.kernel
     def _reduce_totals(self):
@@ -449,6 +453,9 @@ class Solver:
         self.density_reinit(self.reinit)
         self.update_outer_forces()
         stats = self.step_stats()
+        if stats["nonfinite"]:  # no step; the caller reports the blow-up
+            return dict(Dt=0.0, dt=0.0, n_acoustic=0, binding_outer="", binding_acoustic="",
+                        **stats)
         Dt, dt, lim = timestep.limits(self.cfg, self.sigma, self.c, stats)
         Dt = min(Dt, Dt_max)
         n = max(1, math.ceil(Dt / dt - 1e-9))

@@ -9,7 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-import h5py
 import meshio
 import numpy as np
 import pytest
@@ -151,13 +150,10 @@ def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
     io.write_checkpoint(path, dict(x=np.ones((4, 2))), dict(t=1.0))
     before = path.read_bytes()
 
-    real = h5py.File
-
     def fail(*a, **k):  # the temporary file is created, then the disk is full
-        real(*a, **k).close()
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(io.h5py, "File", fail)
+    monkeypatch.setattr(io.os, "write", fail)
     with pytest.raises(io.RunFileError, match="previous checkpoint is kept"):
         io.write_checkpoint(path, dict(x=np.zeros((4, 2))), dict(t=2.0))
     monkeypatch.undo()

@@ -1,0 +1,167 @@
+"""Run data that nothing destroys: a second writer, kill -9 and a full disk at chosen writes
+(strace fault injection), planted symbolic links, NaN in the state."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taichi_drops import cli, config, io
+from taichi_drops.simulation import BlowUp, Simulation
+
+SMALL = ["--preset", "stretching", "--resolution", "10", "--quiet"]
+SHORT = [*SMALL, "--t-end", "0.3", "--output-interval", "0.05", "--checkpoint-interval", "0.05"]
+ONE, TWO = ["--threads", "1"], ["--threads", "2"]  # a subprocess; this process (conftest)
+STRACE = shutil.which("strace")
+
+
+def _run(*args, prefix=(), timeout=600):
+    return subprocess.run([*prefix, sys.executable, "-m", "taichi_drops", *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _readable(out: Path) -> io.Run:
+    """Every snapshot of the run reads back whole."""
+    run = io.open_run(out)
+    assert not run.dropped
+    for k in range(len(run)):
+        s = run.snapshot(k)
+        assert len(s["x"]) == len(s["phase"]) > 0
+    return run
+
+
+def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path, capsys):
+    out = tmp_path / "busy"
+    proc = subprocess.Popen([sys.executable, "-m", "taichi_drops", *SMALL, "--t-end", "50",
+                             "--set", "stop_when_settled=false", "--checkpoint-interval", "0.05",
+                             "--threads", "1", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.time()
+    while not (out / "checkpoint.h5").exists():
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < 300
+        time.sleep(0.5)
+    ckpt = (out / "checkpoint.h5").stat().st_ino
+    capsys.readouterr()
+    rc = cli.main([*SMALL, "--t-end", "50", "--set", "stop_when_settled=false",
+                   "--checkpoint-interval", "0.05", *TWO, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert "another taichi-drops process" in err[0] and f"pid {proc.pid}" in err[0]
+    assert (out / "checkpoint.h5").exists()  # the first run's files are still there
+    proc.send_signal(signal.SIGTERM)
+    _, e = proc.communicate(timeout=120)
+    assert proc.returncode == 143, e
+    assert (out / "checkpoint.h5").stat().st_ino != ckpt  # the first run went on writing
+    assert len(_readable(out)) >= 2
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(STRACE is None, reason="needs strace")
+@pytest.mark.parametrize("when", [3, 8, 14, 21, 30, 38, 47, 55])
+def test_kill_9_at_a_chosen_write_leaves_a_readable_run_and_resume_continues(tmp_path, when):
+    """The run makes about 60 write calls in all (files are built in memory and written by
+    write(2); HDF5 itself writes none): kill it at the when-th."""
+    out = tmp_path / "k"
+    p = _run(*SHORT, *ONE, "--out", str(out), prefix=(STRACE, "-f", "-o", os.devnull, "-e",
+                                                 "trace=write", "-e",
+                                                 f"inject=write:signal=KILL:when={when}"))
+    assert p.returncode != 0  # it was killed
+    if (out / "run.h5").exists():
+        _readable(out)
+    if (out / "checkpoint.h5").exists():
+        r = _run("resume", str(out), "--t-end", "0.35", "--quiet", "--threads", "1")
+        assert r.returncode == 0, r.stderr
+        run = _readable(out)
+        assert run.times[-1] == pytest.approx(0.35, abs=1e-6)
+        assert np.all(np.diff(run.times) > 0)
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A tmpfs of a few MiB (root only; skipped elsewhere)."""
+    mounts = []
+
+    def make(size: str) -> Path:
+        d = tmp_path / f"disk-{size}"
+        d.mkdir()
+        if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}",
+                                                "tmpfs", str(d)]).returncode != 0:
+            pytest.skip("mounting a small tmpfs needs root")
+        mounts.append(d)
+        return d
+
+    yield make
+    for d in mounts:
+        subprocess.run(["umount", "-l", str(d)])
+
+
+@pytest.mark.parametrize("size", ["1m", "2m", "5m"])
+def test_a_full_disk_is_one_line_exit_1_and_keeps_what_was_written(small_disk, size):
+    out = small_disk(size) / "run"
+    p = _run(*SHORT, *ONE, "--out", str(out))
+    err = [ln for ln in p.stderr.strip().splitlines() if ln]
+    assert p.returncode == 1, p.stderr
+    assert len(err) == 1 and err[0].startswith("taichi-drops: error:"), p.stderr
+    assert "No space left on device" in err[0]
+    if (out / "run.h5").exists():
+        _readable(out)
+    assert not list(out.rglob("*.tmp"))  # no half-written temporary file is left
+
+
+def test_planted_symbolic_links_are_replaced_not_followed(tmp_path):
+    out = tmp_path / "links"
+    (out / "snapshots").mkdir(parents=True)
+    targets = {}
+    for name in ("run.h5", "run.xmf.tmp", "checkpoint.h5.tmp", "run.h5.tmp", "config.json.tmp",
+                 "snapshots/000000.h5.tmp", "snapshots/000001.h5"):
+        t = tmp_path / ("precious-" + name.replace("/", "-"))
+        t.write_text("keep me")
+        (out / name).symlink_to(t)
+        targets[name] = t
+    assert cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out)]) == 0
+    for t in targets.values():
+        assert t.read_text() == "keep me"
+    assert not (out / "run.h5").is_symlink()
+    assert len(_readable(out)) >= 2
+
+
+def test_a_symlinked_snapshot_folder_is_refused(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (tmp_path / "elsewhere").mkdir()
+    (out / "snapshots").symlink_to(tmp_path / "elsewhere")
+    rc = cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 1 and len(err) == 1 and "not a plain folder" in err[0]
+    assert not list((tmp_path / "elsewhere").iterdir())
+
+
+def test_a_damaged_snapshot_is_left_out_and_named(tmp_path):
+    out = tmp_path / "d"
+    assert cli.main([*SHORT, *TWO, "--t-end", "0.15", "--out", str(out)]) == 0
+    n = len(io.open_run(out))
+    victim = sorted((out / "snapshots").glob("*.h5"))[1]
+    victim.write_bytes(victim.read_bytes()[:200])  # a truncated file
+    run = io.open_run(out)
+    assert len(run) == n - 1 and run.dropped == [victim.stem]
+    assert len(run.snapshot(0)["x"]) > 0
+
+
+@pytest.mark.parametrize("field", ["u", "x", "rho"])
+def test_a_nan_is_a_blow_up_with_a_named_cause(field):
+    cfg = config.make(case="drop", resolution=10, box=(3.0, 3.0))
+    sim = Simulation(cfg)
+    sim.advance(1e-3)
+    rec = sim.state.P.to_numpy()
+    i = int(np.flatnonzero(rec["phase"][:sim.n] == 1)[0])  # a liquid particle (the gas's
+    rec[field][i] = np.nan  # density is re-initialised from its neighbours every step)
+    sim.state.P.from_numpy(rec)
+    with pytest.raises(BlowUp, match="non-finite"):
+        sim.advance(2e-2)
