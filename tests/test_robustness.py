@@ -165,3 +165,29 @@ def test_a_nan_is_a_blow_up_with_a_named_cause(field):
     sim.state.P.from_numpy(rec)
     with pytest.raises(BlowUp, match="non-finite"):
         sim.advance(2e-2)
+
+
+def test_resume_takes_over_a_single_file_run_of_the_old_layout(tmp_path):
+    """Folders written before the index layout keep every snapshot: resume splits them out."""
+    import h5py
+
+    out = tmp_path / "old"
+    out.mkdir()
+    n = 5
+    with h5py.File(out / "run.h5", "w") as f:
+        f.attrs.update(config="{}", code_version="0.old", created="2026-12-15T00:00:00")
+        for k, t in enumerate((0.0, 0.1)):
+            g = f.create_group(f"snapshots/{k:06d}")
+            g.attrs.update(t=t, step=k, n=n)
+            for name in ("x", "u"):
+                g.create_dataset(name, data=np.full((n, 2), float(k)))
+            for name in ("p", "rho", "m", "h"):
+                g.create_dataset(name, data=np.full(n, float(k)))
+            for name in ("phase", "tag", "fragment", "pid", "index"):
+                g.create_dataset(name, data=np.arange(n, dtype=np.int32))
+    w = io.RunWriter(out / "run.h5", {}, resume=True)
+    assert [e.name for e in w.entries] == ["000000", "000001"] and not w.recovered
+    run = io.open_run(out)
+    assert list(run.times) == [0.0, 0.1] and run.code_version == "0.old"
+    assert run.snapshot(1)["x"][0, 0] == 1.0
+    assert (out / "snapshots" / "000001.h5").is_file()
