@@ -36,6 +36,9 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
                    help="floating-point precision in bits; default 64")
     g.add_argument("--threads", type=int, default=None,
                    help="CPU threads (default: all cores)")
+    g.add_argument("--max-memory", type=float, default=None, metavar="GIB",
+                   help="memory a run may use, GiB (default: what the machine has free); runs "
+                   "estimated to need more are refused before anything is allocated")
 
 
 def _config_args(p: argparse.ArgumentParser) -> None:

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from . import config as config_mod
+from . import memory
 from .config import ConfigError
 
 
@@ -52,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from .io import check_out_dir
 
     check_out_dir(out, config_mod.to_dict(cfg), args.overwrite)
+    memory.check_cfg(cfg, args.fp, args.max_memory)
     rt = _init(args)
 
     if args.gui:
@@ -85,7 +87,7 @@ def resume(args: argparse.Namespace) -> int:
         raise ConfigError(f"t-end: must be > 0, got {args.t_end}")
     _init(args)
     over = {"t_end": args.t_end} if args.t_end is not None else {}
-    job = load_checkpoint(Path(args.dir), **over)
+    job = load_checkpoint(Path(args.dir), args.max_memory, args.fp, **over)
     if not args.quiet:
         print(f"taichi-drops: resuming {job.name} in {args.dir} at t = {job.sim.t:.4g} D/U "
               f"(step {job.sim.step}), t_end {job.cfg.t_end:g}", file=sys.stderr)

@@ -19,9 +19,18 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from . import config as config_mod
+from . import memory
 from .collision import CollisionRun, Interrupted
 from .config import ConfigError
-from .io import FolderLock, RunWriter, atomic_write_text, read_checkpoint, write_checkpoint
+from .io import (
+    FolderLock,
+    RunWriter,
+    atomic_write_text,
+    peek_checkpoint,
+    read_checkpoint,
+    write_checkpoint,
+)
+from .state import particle_type
 
 SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
@@ -91,19 +100,60 @@ def _dumps(obj) -> str:
     return json.dumps(obj, indent=2, default=float)
 
 
-def load_checkpoint(out: Path, **overrides) -> CollisionRun:
+META_KEYS = ("t", "step", "acoustic_steps", "particle_steps", "wall", "next_diag", "diag_rows",
+             "asr_totals", "last", "capacity", "next_pid", "collision", "config")
+COLLISION_KEYS = ("name", "rows", "t0", "wall", "tracker", "outcome")
+RESUME_MAY_CHANGE = ("t_end",)
+VECTORS = ("x", "u", "a", "f", "n", "dr")  # the record's 2-vectors
+
+
+def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64,
+                    **overrides) -> CollisionRun:
     """The run in ``out`` restored from its checkpoint (config keys in ``overrides`` change,
-    e.g. t_end)."""
+    e.g. t_end). Nothing read is trusted: the checkpoint must hold every record field with
+    consistent shapes and the clocks, its config must be the folder's ``config.json`` (but for
+    :data:`RESUME_MAY_CHANGE`), and its pool must fit in memory; otherwise ConfigError."""
     if not out.is_dir():
         raise ConfigError(f"resume: no run folder {out}")
+    path = out / "checkpoint.h5"
     try:
-        pool, meta = read_checkpoint(out / "checkpoint.h5")
+        n, meta = peek_checkpoint(path)
     except OSError as e:
         raise ConfigError(str(e)) from None
+    missing = [k for k in META_KEYS if k not in meta] or [
+        f"collision.{k}" for k in COLLISION_KEYS if k not in meta.get("collision", {})]
+    if missing or not isinstance(meta.get("capacity"), int):
+        raise ConfigError(f"checkpoint: {path} is not a taichi-drops checkpoint (no "
+                          f"{(missing or ['capacity'])[0]!r})")
+    memory.check(max(n, meta["capacity"]), fp, max_memory_gib, "checkpoint", 1.0)
+    try:
+        pool, meta = read_checkpoint(path)
+    except OSError as e:
+        raise ConfigError(str(e)) from None
+    want = set(particle_type().members)
+    if set(pool) != want:
+        odd = sorted(want.symmetric_difference(pool))[0]
+        raise ConfigError(f"checkpoint: {path} has the wrong particle fields ({odd!r})")
+    shape = {k: (n, 2) if k in VECTORS else (n,) for k in pool}
+    bad = [k for k, v in pool.items() if v.shape != shape[k]]
+    if bad:
+        raise ConfigError(f"checkpoint: {path}: field {bad[0]!r} has shape "
+                          f"{pool[bad[0]].shape}, expected {shape[bad[0]]}")
     try:
         cfg = config_mod.make(**{**meta["config"], **overrides})
-    except KeyError:
-        raise ConfigError(f"checkpoint: {out / 'checkpoint.h5'} has no config") from None
+        ckpt = config_mod.to_dict(config_mod.make(**meta["config"]))
+        folder = config_mod.to_dict(config_mod.make(
+            **json.loads((out / "config.json").read_text())))
+    except OSError as e:
+        raise ConfigError(f"resume: cannot read {out / 'config.json'} ({e.strerror})") from None
+    except (ValueError, TypeError) as e:  # ConfigError is a ValueError
+        raise ConfigError(f"checkpoint: its config is not valid ({e})") from None
+    diff = [k for k in ckpt if k not in RESUME_MAY_CHANGE and ckpt[k] != folder.get(k)]
+    if diff:
+        k = diff[0]
+        raise ConfigError(f"resume: the checkpoint's config differs from {out / 'config.json'} "
+                          f"in {k!r} ({ckpt[k]!r} against {folder.get(k)!r}); it belongs to "
+                          "another run")
     return CollisionRun(cfg, meta["collision"]["name"], restore=(pool, meta))
 
 

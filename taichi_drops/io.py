@@ -423,6 +423,22 @@ def write_checkpoint(path: str | Path, pool: dict[str, np.ndarray], meta: dict) 
         raise RunFileError(f"{e}; the previous checkpoint is kept") from None
 
 
+def peek_checkpoint(path: str | Path) -> tuple[int, dict]:
+    """Particle count and meta of a checkpoint, without reading its pool."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunFileError(f"checkpoint: no checkpoint at {path}")
+    try:
+        with h5py.File(path, "r") as f:
+            meta = json.loads(f.attrs["meta"])
+            n = int(f["pool"]["x"].shape[0])
+    except (OSError, KeyError, ValueError, TypeError) as e:
+        raise RunFileError(f"checkpoint: {path} is corrupt or unreadable ({_what(e)})") from None
+    if not isinstance(meta, dict):
+        raise RunFileError(f"checkpoint: {path} is corrupt (its meta is not a table)")
+    return n, meta
+
+
 def read_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
     path = Path(path)
     if not path.is_file():

@@ -191,3 +191,83 @@ def test_resume_takes_over_a_single_file_run_of_the_old_layout(tmp_path):
     assert list(run.times) == [0.0, 0.1] and run.code_version == "0.old"
     assert run.snapshot(1)["x"][0, 0] == 1.0
     assert (out / "snapshots" / "000001.h5").is_file()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--resolution", "2000"], "resolution/box:"),
+    (["--set", "box=1e5,1e5"], "resolution/box:"),
+    (["--max-memory", "0.1"], "allowed by --max-memory"),
+])
+def test_a_run_too_big_for_memory_is_refused_before_allocating(tmp_path, capsys, args, needle):
+    out = tmp_path / "big"
+    rc = cli.main([*SMALL, *args, *TWO, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0] and "GiB" in err[0], err
+    assert not out.exists()
+
+
+def test_memory_estimate_errs_high_but_not_absurdly():
+    from taichi_drops import memory
+
+    # measured peak resident sets (module docstring): 349 / 485 MiB at 8,400 / 134,400
+    for n, rss in ((8400, 349), (134400, 485)):
+        est = memory.needed(n, 64, 1.25) / 2**20
+        assert rss <= est <= 2.0 * rss
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ck") / "run"
+    assert cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out)]) == 0
+    return out
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst
+
+
+def test_resume_refuses_a_checkpoint_of_another_config(finished, tmp_path, capsys):
+    import json
+
+    d = _copy(finished, tmp_path / "c")
+    cfg = json.loads((d / "config.json").read_text())
+    cfg["we"] = 20.0
+    (d / "config.json").write_text(json.dumps(cfg))
+    rc = cli.main(["resume", str(d), "--t-end", "0.2", "--quiet", *TWO])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "'we'" in err[0] and "another run" in err[0], err
+
+
+@pytest.mark.parametrize("damage, needle", [
+    ("drop field", "wrong particle fields"),
+    ("short field", "has shape"),
+    ("drop meta", "not a taichi-drops checkpoint"),
+])
+def test_resume_refuses_a_structurally_wrong_checkpoint(finished, tmp_path, capsys, damage,
+                                                        needle):
+    import json
+
+    import h5py
+
+    d = _copy(finished, tmp_path / "c")
+    with h5py.File(d / "checkpoint.h5", "a") as f:
+        if damage == "drop field":
+            del f["pool/kappa"]
+        elif damage == "short field":
+            v = f["pool/rho"][()]
+            del f["pool/rho"]
+            f["pool/rho"] = v[:-3]
+        else:
+            meta = json.loads(f.attrs["meta"])
+            del meta["next_pid"]
+            f.attrs["meta"] = json.dumps(meta)
+    rc = cli.main(["resume", str(d), "--t-end", "0.2", "--quiet", *TWO])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0], err
+
+
+def test_resume_of_an_intact_folder_still_works(finished, tmp_path):
+    d = _copy(finished, tmp_path / "c")
+    assert cli.main(["resume", str(d), "--t-end", "0.15", "--quiet", *TWO]) == 0
+    assert io.open_run(d).times[-1] == pytest.approx(0.15, abs=1e-6)
