@@ -265,7 +265,7 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     from .driver import SIGNAL_STATUS, stop_on_signals
 
     status = 0
-    with stop_on_signals() as check:
+    with stop_on_signals(folder=out) as check:
         try:
             _run_with_progress(job, getattr(args, "max_steps", None), args.quiet, check,
                                files.on_analysis)

@@ -5,7 +5,7 @@ Output folder:
   run.h5 / run.xmf  index of the snapshots, diagnostics, outcome (io.py)
   snapshots/        one file per snapshot, every output_interval
   .lock             held (flock) by the process writing the folder
-  checkpoint.h5     every checkpoint_interval and on SIGINT/SIGTERM (atomic)
+  checkpoint.h5     every checkpoint_interval and on SIGINT/SIGTERM/SIGHUP (atomic)
   diagnostics.json  the diagnostics time series
   summary.json      inputs, outcome, fragments, errors, timings (written last)
 """
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 from contextlib import contextmanager
 from pathlib import Path
@@ -23,6 +24,7 @@ from . import memory
 from .collision import CollisionRun, Interrupted
 from .config import ConfigError
 from .io import (
+    SNAPSHOTS,
     FolderLock,
     RunWriter,
     atomic_write_text,
@@ -32,7 +34,7 @@ from .io import (
 )
 from .state import particle_type
 
-SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143}
+SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
 class RunOutput:
@@ -158,22 +160,44 @@ def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64
 
 
 @contextmanager
-def stop_on_signals():
-    """SIGINT and SIGTERM set a flag; ``check`` (a step callback) raises Interrupted."""
+def stop_on_signals(grace: float = 2.0, folder: Path | None = None):
+    """SIGINT, SIGTERM and SIGHUP set a flag; ``check`` (a step callback) then raises
+    Interrupted at the next step boundary, where a checkpoint can be written. A step that has
+    not ended ``grace`` seconds after the signal (the first steps compile kernels for many
+    seconds; a large pool's step takes long) is abandoned: the process exits at once with the
+    signal's status, writing nothing (the state in memory is between two consistent ones; every
+    file in ``folder`` is whole by construction, the last checkpoint stands), so a signal is
+    honoured within about ``grace`` seconds however long the step."""
     got: list[int] = []
 
     def handler(signum, frame):
         got.append(signum)
+        if len(got) == 1:
+            signal.setitimer(signal.ITIMER_REAL, grace)
+
+    def expired(signum, frame):
+        kept = "no checkpoint had been written yet"
+        if folder is not None:
+            for tmp in [*folder.glob("*.tmp"), *(folder / SNAPSHOTS).glob("*.tmp")]:
+                tmp.unlink(missing_ok=True)  # a write this process had begun
+            if (folder / "checkpoint.h5").exists():
+                kept = f"the last checkpoint is kept; continue with: taichi-drops resume {folder}"
+        os.write(2, f"taichi-drops: interrupted by {signal.Signals(got[0]).name} inside a step: "
+                    f"nothing written; {kept}\n".encode())
+        os._exit(SIGNAL_STATUS[got[0]])
 
     old = {s: signal.signal(s, handler) for s in SIGNAL_STATUS}
+    old[signal.SIGALRM] = signal.signal(signal.SIGALRM, expired)
 
     def check(_sim=None) -> None:
         if got:
+            signal.setitimer(signal.ITIMER_REAL, 0)  # at a boundary: a checkpoint may follow
             raise Interrupted(signal.Signals(got[0]).name)
 
     check.got = got
     try:
         yield check
     finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
         for s, h in old.items():
             signal.signal(s, h)

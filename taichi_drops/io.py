@@ -93,12 +93,14 @@ def write_bytes(path: Path, data: bytes, what: str) -> None:
         finally:
             os.close(fd)
         os.replace(tmp, path)
-    except OSError as e:
+    except BaseException as e:  # a full disk, or a signal's grace time running out
         try:
             tmp.unlink(missing_ok=True)
         except OSError:
             pass
-        raise RunFileError(f"{what}: cannot write {path} ({_what(e)})") from None
+        if isinstance(e, OSError):
+            raise RunFileError(f"{what}: cannot write {path} ({_what(e)})") from None
+        raise
 
 
 def write_h5(path: Path, fill, what: str) -> None:

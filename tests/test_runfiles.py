@@ -88,7 +88,8 @@ def _wait_for(path: Path, proc, timeout=300.0):
         time.sleep(0.5)
 
 
-@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143),
+                                         (signal.SIGHUP, 129)])
 def test_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig, status):
     out = tmp_path / "s"
     proc = _start(out)
@@ -103,6 +104,25 @@ def test_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig, status
     assert meta["t"] == pytest.approx(s["t"])
     p = _cli("resume", str(out), "--t-end", f"{s['t'] + 0.1:.6f}", "--quiet", "--threads", "1")
     assert p.returncode == 0, p.stderr
+
+
+def test_a_signal_inside_a_long_first_step_is_honoured_within_seconds(tmp_path):
+    """The first steps compile kernels for many seconds: a signal then stops the run within
+    the grace time (2 s) plus a kernel's compile, writing nothing half-done."""
+    out = tmp_path / "g"
+    proc = _start(out)
+    _wait_for(out / "config.json", proc)
+    time.sleep(0.3)
+    t0 = time.time()
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    waited = time.time() - t0
+    assert proc.returncode == 143, err
+    assert waited < 6.0, waited
+    assert "Traceback" not in err and ("inside a step" in err or "checkpoint written" in err)
+    assert not list(out.rglob("*.tmp"))
+    if (out / "checkpoint.h5").exists():
+        io.read_checkpoint(out / "checkpoint.h5")
 
 
 def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
