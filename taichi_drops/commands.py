@@ -7,6 +7,7 @@ import inspect
 import itertools
 import json
 import math
+import signal
 import subprocess
 import sys
 import time
@@ -164,17 +165,25 @@ def sweep(args: argparse.Namespace) -> int:
                           t_end=args.t_end, sets=sets, threads=args.threads_per_case,
                           arch=args.arch, dir=str(root / "cases" / sw.case_name(we, x, delta))))
     root.mkdir(parents=True, exist_ok=True)
-    done = {r["name"] for r in sw.load_rows(root) if r.get("status") == "ok"}
-    todo = [s for s in specs if Path(s["dir"]).name not in done]
+    rows = {r["name"]: r for r in sw.load_rows(root)}
+    todo = [s for s in specs if not sw.finished(s, rows)]
+    stale = sum(Path(s["dir"]).name in rows for s in todo)
     print(f"sweep: {len(specs)} cases, {len(specs) - len(todo)} already finished, "
-          f"{len(todo)} to run", file=sys.stderr)
+          f"{len(todo)} to run" + (f" ({stale} with results of other settings, run again)"
+                                   if stale else ""), file=sys.stderr)
     if todo:
-        _run_sweep(args, todo, os.cpu_count() or 1)
+        stopped = _run_sweep(args, todo, os.cpu_count() or 1)
+        if stopped:
+            from .driver import SIGNAL_STATUS
+
+            print(f"sweep: stopped by {signal.Signals(stopped).name}; running cases wrote "
+                  f"their checkpoints; continue with the same command", file=sys.stderr)
+            return SIGNAL_STATUS.get(stopped, 143)
     rows = [r for r in sw.load_rows(root) if r["name"] in {Path(s["dir"]).name for s in specs}]
     return _finish_sweep(root, rows)
 
 
-def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> None:
+def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> int:
     from dask.distributed import Client, LocalCluster, as_completed
     from rich.progress import (
         BarColumn,
@@ -196,6 +205,18 @@ def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> None:
                                dashboard_address=None)
         client = Client(cluster)
     failed = 0
+    got: list[int] = []
+
+    stop = Path(todo[0]["dir"]).parent.parent / sw.STOP
+    stop.unlink(missing_ok=True)
+
+    def on_signal(signum, frame):  # stop the cases too, then wait for their checkpoints
+        got.append(signum)
+        stop.touch()  # cases not yet started return at once
+        sw.stop_cases(todo)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM,
+                                                   signal.SIGHUP)}
     cols = (TextColumn("cases {task.completed}/{task.total}"), BarColumn(),
             TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
             TimeRemainingColumn())
@@ -204,11 +225,13 @@ def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> None:
         with Progress(*cols, disable=args.quiet) as prog:
             task = prog.add_task("sweep", total=len(todo), info="")
             for k, fut in enumerate(as_completed(futures), start=1):
+                if got:
+                    sw.stop_cases(todo)  # a case that started as the signal came
                 try:
                     row = fut.result()
                 except Exception as e:  # a worker died: the case counts as failed
                     row = dict(status="failed", name="?", error=str(e))
-                failed += row["status"] != "ok"
+                failed += row["status"] not in ("ok", "interrupted")
                 running = min(len(todo) - k, len(client.nthreads()))
                 prog.update(task, completed=k, info=f"{row['name']}: {row.get('outcome')} | "
                             f"running {running}, failed {failed}")
@@ -216,6 +239,10 @@ def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> None:
         client.close()
         if cluster is not None:
             cluster.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+        stop.unlink(missing_ok=True)
+    return got[0] if got else 0
 
 
 def _finish_sweep(root: Path, rows: list[dict]) -> int:

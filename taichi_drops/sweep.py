@@ -11,9 +11,11 @@ The results table (``results.csv``, ``results.json``) and the regime map (``regi
 from __future__ import annotations
 
 import csv
+import fcntl
 import itertools
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -24,6 +26,8 @@ import numpy as np
 from .config import ConfigError
 from .io import atomic_write_text
 
+STOPPED = (129, 130, 143, -signal.SIGTERM, -signal.SIGINT, -signal.SIGHUP)  # a case's exit
+STOP = ".stopping"  # in the sweep folder while a stopped sweep waits for its cases
 COLUMNS = ("name", "we", "x", "delta", "outcome", "n_satellites", "n_fragments", "t",
            "wall_s", "status", "error", "path")
 
@@ -59,6 +63,9 @@ def case_name(we: float, x: float, delta: float) -> str:
 def run_case(spec: dict) -> dict:
     """Run one case in a subprocess (fresh Taichi runtime); returns its result row."""
     d = Path(spec["dir"])
+    if (d.parent.parent / STOP).exists():  # the sweep is stopping: do not start
+        return dict(name=d.name, we=spec["we"], x=spec["x"], delta=spec["delta"], path=str(d),
+                    wall_s=0.0, resumed=False, status="interrupted", outcome=None, error="")
     d.mkdir(parents=True, exist_ok=True)
     runtime = ["--quiet", "--threads", str(spec["threads"]), "--arch", spec["arch"]]
     fresh = [sys.executable, "-m", "taichi_drops", "run", "--preset", spec["preset"],
@@ -77,6 +84,9 @@ def run_case(spec: dict) -> dict:
         p = subprocess.run(fresh, capture_output=True, text=True)
     row = dict(name=d.name, we=spec["we"], x=spec["x"], delta=spec["delta"], path=str(d),
                wall_s=time.perf_counter() - t0, resumed=resumed)
+    if p.returncode in STOPPED:  # the sweep was stopped: the case's checkpoint is its state
+        row.update(status="interrupted", outcome=None, error=f"exit {p.returncode}")
+        return row  # no result.json: the next sweep resumes the case
     summary = d / "run" / "summary.json"
     if p.returncode == 0 and summary.is_file():
         s = json.loads(summary.read_text())
@@ -89,6 +99,40 @@ def run_case(spec: dict) -> dict:
                    status="failed", error=f"exit {p.returncode}: {tail}")
     atomic_write_text(d / "result.json", json.dumps(row, indent=2))
     return row
+
+
+def finished(spec: dict, rows: dict[str, dict]) -> bool:
+    """The case has a result of this very config (a result of other settings is stale)."""
+    from .io import holds_run
+
+    r = rows.get(Path(spec["dir"]).name)
+    return r is not None and r.get("status") == "ok" and holds_run(Path(spec["dir"]) / "run",
+                                                                 spec["config"])
+
+
+def stop_cases(specs: list[dict], sig: int = signal.SIGTERM) -> list[int]:
+    """Send ``sig`` to every case process still writing its folder (the pid in the folder's
+    lock, while the lock is held); they checkpoint and exit. Returns the pids signalled."""
+    pids = []
+    for spec in specs:
+        lock = Path(spec["dir"]) / "run" / ".lock"
+        try:
+            fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW)
+        except OSError:
+            continue
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_UN)  # nobody holds it: the case is not running
+        except OSError:
+            try:
+                pid = int(os.pread(fd, 32, 0).decode().strip())
+                os.kill(pid, sig)
+                pids.append(pid)
+            except (ValueError, OSError):
+                pass
+        finally:
+            os.close(fd)
+    return pids
 
 
 def _resumable(run: Path, cfg: dict | None) -> bool:

@@ -128,3 +128,38 @@ def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
     # a different config in the folder is not resumed but run afresh
     other = presets.load("stretching", we=30, x=0, quality="custom", resolution=8, gap=0.4)
     assert not sweep._resumable(d / "run", config.to_dict(other))
+
+
+@pytest.mark.slow
+def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_changed(tmp_path):
+    from taichi_drops import sweep
+
+    out = tmp_path / "sw"
+    base = [sys.executable, "-m", "taichi_drops", "sweep", "--we", "20,40", "--x", "0",
+            "--quality", "custom", "--set", "resolution=8", "--set", "gap=0.4", "--set",
+            "stop_when_settled=false", "--set", "checkpoint_interval=0.05", "--quiet",
+            "--out", str(out), "--workers", "1"]
+    args = [*base, "--t-end", "0.6"]
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    t0 = time.time()
+    while not list((out / "cases").glob("*/run/checkpoint.h5")):
+        assert proc.poll() is None and time.time() - t0 < 300, proc.communicate()
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)  # the sweep's process only, not its group
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "stopped by SIGTERM" in err and "Traceback" not in err
+    specs = [dict(dir=str(d)) for d in (out / "cases").iterdir()]
+    assert sweep.stop_cases(specs) == []  # no case process is left writing
+    assert not list((out / "cases").glob("*/result.json"))  # an interrupted case is no result
+    p = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = json.loads((out / "results.json").read_text())
+    assert len(rows) == 2 and any(r["resumed"] for r in rows)
+    # other settings: the old results are stale and the cases run again
+    p = subprocess.run([*base, "--t-end", "0.3"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "0 already finished" in p.stderr and "2 with results of other settings" in p.stderr
+    assert all(r["t"] == pytest.approx(0.3, abs=1e-6)
+               for r in json.loads((out / "results.json").read_text()))
