@@ -425,30 +425,25 @@ def write_checkpoint(path: str | Path, pool: dict[str, np.ndarray], meta: dict) 
         raise RunFileError(f"{e}; the previous checkpoint is kept") from None
 
 
-def peek_checkpoint(path: str | Path) -> tuple[int, dict]:
-    """Particle count and meta of a checkpoint, without reading its pool."""
+def _open_checkpoint(path: str | Path, read):
+    """``read(f)`` of the checkpoint at ``path``; any failure is one RunFileError."""
     path = Path(path)
     if not path.is_file():
         raise RunFileError(f"checkpoint: no checkpoint at {path}")
     try:
         with h5py.File(path, "r") as f:
             meta = json.loads(f.attrs["meta"])
-            n = int(f["pool"]["x"].shape[0])
+            if not isinstance(meta, dict):
+                raise ValueError("its meta is not a table")
+            return read(f), meta
     except (OSError, KeyError, ValueError, TypeError) as e:
         raise RunFileError(f"checkpoint: {path} is corrupt or unreadable ({_what(e)})") from None
-    if not isinstance(meta, dict):
-        raise RunFileError(f"checkpoint: {path} is corrupt (its meta is not a table)")
-    return n, meta
+
+
+def peek_checkpoint(path: str | Path) -> tuple[int, dict]:
+    """Particle count and meta of a checkpoint, without reading its pool."""
+    return _open_checkpoint(path, lambda f: int(f["pool"]["x"].shape[0]))
 
 
 def read_checkpoint(path: str | Path) -> tuple[dict[str, np.ndarray], dict]:
-    path = Path(path)
-    if not path.is_file():
-        raise RunFileError(f"checkpoint: no checkpoint at {path}")
-    try:
-        with h5py.File(path, "r") as f:
-            meta = json.loads(f.attrs["meta"])
-            pool = {k: f["pool"][k][()] for k in f["pool"]}
-    except (OSError, KeyError, ValueError) as e:
-        raise RunFileError(f"checkpoint: {path} is corrupt or unreadable ({e})") from None
-    return pool, meta
+    return _open_checkpoint(path, lambda f: {k: f["pool"][k][()] for k in f["pool"]})
