@@ -15,6 +15,7 @@ Bad input prints one line naming the field and what is allowed, and exits with s
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .config import ConfigError
@@ -199,7 +200,9 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 
 def _fail(msg: str) -> int:
-    print(f"taichi-drops: error: {msg}", file=sys.stderr)
+    msg = " ".join(msg.split())  # one line, whatever a message quotes
+    print(f"taichi-drops: error: {msg if len(msg) <= 400 else msg[:400] + '...'}",
+          file=sys.stderr)
     return 2
 
 
@@ -221,8 +224,10 @@ def main(argv: list[str] | None = None) -> int:
                 for name, desc in presets.describe():
                     print(f"{name:24s} {desc}")
             return 0
-        if getattr(args, "threads", None) is not None and args.threads < 1:
-            raise ConfigError(f"threads: must be >= 1, got {args.threads}")
+        cores = os.cpu_count() or 1
+        if getattr(args, "threads", None) is not None and not 1 <= args.threads <= cores:
+            raise ConfigError(f"threads: must be in [1, {cores}] on this machine, got "
+                              f"{args.threads}")
         from . import commands
 
         return int(getattr(commands, args.command.replace("-", "_"))(args) or 0)
@@ -232,8 +237,6 @@ def main(argv: list[str] | None = None) -> int:
         print("taichi-drops: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `taichi-drops presets | head`
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as e:  # io.RunFileError: disk full, unwritable folder (not bad input)

@@ -7,6 +7,7 @@ import inspect
 import itertools
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -16,6 +17,18 @@ from pathlib import Path
 from . import config as config_mod
 from . import memory
 from .config import ConfigError
+
+
+def writable(out: Path, what: str = "output") -> None:
+    """Check an output path before the work: it is not a folder, and its folder exists (or
+    can be made: the nearest existing one above it) and may be written."""
+    if out.is_dir():
+        raise ConfigError(f"{what}: {out} is a folder")
+    folder = out.absolute().parent
+    while not folder.exists():
+        folder = folder.parent
+    if not folder.is_dir() or not os.access(folder, os.W_OK):
+        raise ConfigError(f"{what}: cannot write {out} ({folder} is not a writable folder)")
 
 
 def _init(args: argparse.Namespace):
@@ -73,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
 
     job = CollisionRun(cfg, name)
     if not args.quiet:
-        print(f"taichi-drops: {name}: {cfg.description or cfg.case} | We {cfg.we:g}, x {cfg.x:g}, "
+        what = config_mod.printable(cfg.description) or cfg.case
+        print(f"taichi-drops: {name}: {what} | We {cfg.we:g}, x {cfg.x:g}, "
               f"Delta {cfg.delta:g}, Re {cfg.reynolds:.0f}, {cfg.resolution}/D "
               f"({cfg.quality}), box {cfg.box[0]:g} x {cfg.box[1]:g} D, ASR "
               f"{'on' if cfg.asr else 'off'}, {job.sim.n} particles, {rt.arch} fp{rt.fp}",
@@ -100,6 +114,8 @@ def render(args: argparse.Namespace) -> int:
     from .render import FIELDS, render_run
 
     fields = [f.strip() for f in args.field.split(",") if f.strip()]
+    if not fields:
+        raise ConfigError(f"field: give one or more of {', '.join(FIELDS)}")
     for f in fields:
         if f not in FIELDS:
             raise ConfigError(f"field: must be one of {', '.join(FIELDS)}, got {f!r}")
@@ -134,23 +150,40 @@ def render(args: argparse.Namespace) -> int:
     allowed = (".png",) if args.strip else (".mp4", ".gif")
     if out.suffix not in allowed:
         raise ConfigError(f"output: must end in {' or '.join(allowed)}, got {out.name!r}")
-    render_run(run, fields, out, fps=args.fps, size=size, clim=clim, gas=args.gas,
-               strip=args.strip)
+    writable(out)
+    try:
+        render_run(run, fields, out, fps=args.fps, size=size, clim=clim, gas=args.gas,
+                   strip=args.strip)
+    except (KeyError, ValueError, TypeError, IndexError) as e:  # a malformed run file
+        raise ConfigError(f"run: {run.path} is malformed ({type(e).__name__}: "
+                          f"{config_mod.short(str(e), 80)})") from None
     print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'})")
     return 0
 
 
 def sweep(args: argparse.Namespace) -> int:
-    import os
-
     from . import presets
     from . import sweep as sw
 
     wes = sw.parse_values(args.we, "we", 0.0, 1e6, lo_open=True)
     xs = sw.parse_values(args.x, "x", 0.0, 1.0, hi_open=True)
     deltas = sw.parse_values(args.delta, "delta", 0.0, 1.0, lo_open=True)
-    if args.threads_per_case < 1:
-        raise ConfigError(f"threads-per-case: must be >= 1, got {args.threads_per_case}")
+    if args.t_end is not None and not (0 < args.t_end < math.inf):
+        raise ConfigError(f"t-end: must be a finite number > 0, got {args.t_end}")
+    if args.scheduler:
+        from distributed.comm import parse_address
+        from distributed.comm.addressing import parse_host_port
+
+        try:
+            parse_host_port(parse_address(args.scheduler)[1])
+        except (ValueError, TypeError) as e:
+            raise ConfigError(f"scheduler: {config_mod.short(args.scheduler)} is not an address "
+                              f"({config_mod.short(str(e), 80)}); expected one like "
+                              "tcp://host:8786") from None
+    cores = os.cpu_count() or 1
+    if not 1 <= args.threads_per_case <= cores:
+        raise ConfigError(f"threads-per-case: must be in [1, {cores}] on this machine, got "
+                          f"{args.threads_per_case}")
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"workers: must be >= 1, got {args.workers}")
     sets = list(args.set)
@@ -196,7 +229,12 @@ def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> int:
     from . import sweep as sw
 
     if args.scheduler:
-        client, cluster = Client(args.scheduler), None
+        try:
+            client, cluster = Client(args.scheduler, timeout="10s"), None
+        except (OSError, ValueError, TypeError) as e:  # TimeoutError is an OSError
+            raise ConfigError(f"scheduler: cannot reach {config_mod.short(args.scheduler)} "
+                              f"({type(e).__name__}: {config_mod.short(str(e), 80)}); expected"
+                              " an address like tcp://host:8786") from None
     else:
         workers = args.workers or max(1, cores // args.threads_per_case)
         if args.arch in ("cuda", "auto") and args.workers is None:
@@ -268,7 +306,11 @@ def regime_map(args: argparse.Namespace) -> int:
     from . import sweep as sw
 
     root = Path(args.dir)
-    rows = sw.load_rows(root)
+    skipped: list[str] = []
+    rows = sw.load_rows(root, skipped)
+    if skipped:
+        print(f"regime-map: skipped {len(skipped)} unreadable or malformed result file(s): "
+              f"{', '.join(skipped[:3])}{' ...' if len(skipped) > 3 else ''}", file=sys.stderr)
     if not rows:
         raise ConfigError(f"dir: no finished cases under {root / 'cases'}")
     return _finish_sweep(root, rows)
@@ -382,8 +424,10 @@ def validate(args: argparse.Namespace) -> int:
         config_mod.make(**over)  # validate the keys before any run
     for k in ("sigma", "resolution", "t_end", "across"):
         v = getattr(args, k)
-        if v is not None and v <= 0:
-            raise ConfigError(f"{k.replace('_', '-')}: must be > 0, got {v}")
+        if v is not None and not (0 < v < math.inf):
+            raise ConfigError(f"{k.replace('_', '-')}: must be a finite number > 0, got {v}")
+    path = Path(args.json or Path("validation-results") / f"{args.case}.json")
+    writable(path, "json")
     _init(args)
     results = []
     for c in cases:
@@ -395,7 +439,6 @@ def validate(args: argparse.Namespace) -> int:
             kw.update(over)
         results += fn(**kw)
     _print_table(results)
-    path = Path(args.json or Path("validation-results") / f"{args.case}.json")
     save_json(results, path)
     print(f"results written to {path}")
     return 0 if all(r.passed for r in results) else 1
@@ -409,6 +452,8 @@ def compare(args: argparse.Namespace) -> int:
     folder = folder.parent if folder.suffix == ".h5" else folder
     if not (folder / "run.h5").exists():
         raise ConfigError(f"run: no run.h5 in {folder}")
+    for opt, default in (("json", "compare.json"), ("figure", "compare.png")):
+        writable(Path(getattr(args, opt) or folder / default), opt)
     try:
         res = cmp.compare(folder, args.reference)
     except KeyError as e:
@@ -440,6 +485,8 @@ def _print_table(results) -> None:
 
 # ---------------------------------------------------------------------------------------------
 def bench(args: argparse.Namespace) -> int:
+    if args.json:
+        writable(Path(args.json), "json")
     if args.case == "asr":
         return _bench_asr(args)
     from .bench import square_droplet

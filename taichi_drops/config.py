@@ -27,6 +27,17 @@ def _f(default: Any, doc: str, lo: float | None = None, hi: float | None = None,
 CASES = ("collision", "drop", "square", "sheet")
 
 
+def short(value: Any, n: int = 40) -> str:
+    """``repr`` of a value, cut to a short prefix for error lines."""
+    r = value if isinstance(value, str) and n > 40 else repr(value)
+    return r if len(r) <= n else r[:n] + "..."
+
+
+def printable(text: str) -> str:
+    """``text`` without terminal control characters (a preset's description is printed)."""
+    return "".join(c if c.isprintable() else " " for c in text)
+
+
 @dataclass(frozen=True)
 class Config:
     # --- what is simulated -------------------------------------------------------------------
@@ -195,7 +206,10 @@ def _check(cfg: Config) -> None:
     for f in fields(cfg):
         md, v = f.metadata, getattr(cfg, f.name)
         if md.get("choices") and v not in md["choices"]:
-            raise ConfigError(f"{f.name}: must be one of {', '.join(md['choices'])}, got {v!r}")
+            raise ConfigError(f"{f.name}: must be one of {', '.join(md['choices'])}, got "
+                              f"{short(v)}")
+        if isinstance(v, tuple) and not all(math.isfinite(c) for c in v):
+            raise ConfigError(f"{f.name}: every number must be finite, got {v!r}")
         lo, hi = md.get("lo"), md.get("hi")
         if isinstance(v, (int, float)) and not isinstance(v, bool) and (lo is not None):
             bad_lo = v <= lo if md["lo_open"] else v < lo
@@ -278,7 +292,7 @@ def _coerce(name: str, value: Any, default: Any) -> Any:
         kind = type(default).__name__
         if isinstance(default, tuple):
             kind = f"a list of {len(default)} numbers"
-        raise ConfigError(f"{name}: expected {kind}, got {value!r}") from None
+        raise ConfigError(f"{name}: expected {kind}, got {short(value)}") from None
 
 
 def _raise():
@@ -297,7 +311,8 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
         if key not in KEYS:
             hint = difflib.get_close_matches(key, KEYS, n=1)
             more = f" (did you mean {hint[0]!r}?)" if hint else ""
-            raise ConfigError(f"{k}: unknown config key{more}")
+            name = k if len(k) <= 40 else k[:40] + "..."
+            raise ConfigError(f"{name}: unknown config key{more}")
         clean[key] = _coerce(key, v, getattr(Config(), key))
     cfg = replace(base, **clean)
     _check(cfg)
@@ -333,6 +348,8 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         return tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: malformed TOML ({e})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: malformed TOML (nested too deeply)") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
 
@@ -343,7 +360,7 @@ def parse_set(items: list[str]) -> dict[str, str]:
     out = {}
     for it in items:
         if "=" not in it:
-            raise ConfigError(f"--set: expected key=value, got {it!r}")
+            raise ConfigError(f"--set: expected key=value, got {short(it)}")
         k, v = it.split("=", 1)
         out[k.strip()] = v.strip()
     return out

@@ -337,6 +337,10 @@ def check_out_dir(out: Path, cfg_dict: dict, overwrite: bool) -> None:
     """Refuse a folder that holds a different run (unless ``overwrite``) or is not a folder."""
     if out.exists() and not out.is_dir():
         raise ConfigError(f"out: {out} exists and is not a folder")
+    if out.is_dir() and not (out / "config.json").is_file() and not overwrite and any(
+            p.name != ".lock" for p in out.iterdir()):
+        raise ConfigError(f"out: {out} holds files but no taichi-drops run; choose a new or "
+                          "empty folder, or pass --overwrite")
     if (out / "config.json").is_file() and not overwrite:
         if not holds_run(out, cfg_dict):
             raise ConfigError(f"out: {out} already holds a different run; choose another "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from .config import Config, ConfigError, make, quality_keys, read_toml
+from .config import Config, ConfigError, make, printable, quality_keys, read_toml
 
 _HERE = Path(__file__).resolve().parent
 
@@ -24,7 +24,7 @@ def describe() -> list[tuple[str, str]]:
     out = []
     for n in names():
         data = tomllib.loads((preset_dir() / f"{n}.toml").read_text())
-        out.append((n, str(data.get("description", ""))))
+        out.append((n, printable(str(data.get("description", "")))))
     return out
 
 

@@ -8,6 +8,9 @@ its units, and the title gives the preset and the time.
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -207,15 +210,25 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
     title = title if title is not None else run.config.get("description") or ""
     name = run.outcome.get("preset", "") if run.outcome else ""
     title = f"{name}: {title}" if name else title
-    if strip:
-        pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
-        imageio.imwrite(out, strip_image([snaps[k] for k in pick], fields, clims, view, title,
-                                         size[1], gas))
-        return out
-    kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
-    if out.suffix == ".mp4":
-        kw["macro_block_size"] = 1
-    with imageio.get_writer(out, **kw) as wr:
-        for s in snaps:
-            wr.append_data(panels([s] * len(fields), fields, clims, view, title, size, gas))
+    # written in a temporary folder beside ``out`` and renamed at the end: an interrupted or
+    # failed render leaves no partial file at the destination (a folder, not a name: ffmpeg
+    # may still create its file after an interruption, which fails once the folder is gone)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.stem}.", dir=out.parent))
+    part = tmp / out.name
+    try:
+        if strip:
+            pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
+            imageio.imwrite(part, strip_image([snaps[k] for k in pick], fields, clims, view,
+                                              title, size[1], gas))
+        else:
+            kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
+            if out.suffix == ".mp4":
+                kw["macro_block_size"] = 1
+            with imageio.get_writer(part, **kw) as wr:
+                for s in snaps:
+                    wr.append_data(panels([s] * len(fields), fields, clims, view, title, size,
+                                          gas))
+        os.replace(part, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     return out

@@ -142,13 +142,24 @@ def _resumable(run: Path, cfg: dict | None) -> bool:
     return cfg is not None and (run / "checkpoint.h5").is_file() and holds_run(run, cfg)
 
 
-def load_rows(root: Path) -> list[dict]:
+ROW_KEYS = {"name": str, "we": (int, float), "x": (int, float), "delta": (int, float),
+            "status": str, "wall_s": (int, float)}
+
+
+def load_rows(root: Path, skipped: list[str] | None = None) -> list[dict]:
+    """The cases' result rows; unreadable or malformed ones are left out (and their paths
+    added to ``skipped``)."""
     rows = []
     for f in sorted((root / "cases").glob("*/result.json")):
         try:
-            rows.append(json.loads(f.read_text()))
+            r = json.loads(f.read_text())
+            if not isinstance(r, dict) or not all(isinstance(r.get(k), t)
+                                                  for k, t in ROW_KEYS.items()):
+                raise ValueError
+            rows.append(r)
         except (OSError, ValueError):
-            continue
+            if skipped is not None:
+                skipped.append(str(f))
     return rows
 
 

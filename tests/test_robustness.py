@@ -125,7 +125,7 @@ def test_planted_symbolic_links_are_replaced_not_followed(tmp_path):
         t.write_text("keep me")
         (out / name).symlink_to(t)
         targets[name] = t
-    assert cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out)]) == 0
+    assert cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out), "--overwrite"]) == 0
     for t in targets.values():
         assert t.read_text() == "keep me"
     assert not (out / "run.h5").is_symlink()
@@ -137,7 +137,7 @@ def test_a_symlinked_snapshot_folder_is_refused(tmp_path, capsys):
     out.mkdir()
     (tmp_path / "elsewhere").mkdir()
     (out / "snapshots").symlink_to(tmp_path / "elsewhere")
-    rc = cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out)])
+    rc = cli.main([*SHORT, *TWO, "--t-end", "0.1", "--out", str(out), "--overwrite"])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 1 and len(err) == 1 and "not a plain folder" in err[0]
     assert not list((tmp_path / "elsewhere").iterdir())
@@ -271,3 +271,93 @@ def test_resume_of_an_intact_folder_still_works(finished, tmp_path):
     d = _copy(finished, tmp_path / "c")
     assert cli.main(["resume", str(d), "--t-end", "0.15", "--quiet", *TWO]) == 0
     assert io.open_run(d).times[-1] == pytest.approx(0.15, abs=1e-6)
+
+
+def _bad(tmp: Path, finished: Path, case: str) -> list[str]:
+    if case == "render no field":
+        return ["render", str(finished), "--field", ""]
+    if case == "render malformed":
+        d = _copy(finished, tmp / "m")
+        import h5py
+
+        with h5py.File(sorted((d / "snapshots").glob("*.h5"))[0], "a") as f:
+            del f["phase"]
+        return ["render", str(d), "-o", str(tmp / "m.png"), "--strip", "2"]
+    blocker = tmp / "a-file"  # an output "folder" that is a file
+    blocker.write_text("")
+    if case == "render output":
+        return ["render", str(finished), "-o", str(blocker / "x.mp4")]
+    if case == "box inf":
+        return [*SMALL, "--set", "box=inf,5", "--out", str(tmp / "o")]
+    if case == "nested toml":
+        f = tmp / "deep.toml"
+        f.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
+        return ["run", "--preset", str(f), "--out", str(tmp / "o")]
+    if case == "scheduler":
+        return ["sweep", "--we", "20", "--x", "0", "--scheduler", "tcp://no such host:::",
+                "--out", str(tmp / "sw"), "--quiet"]
+    if case == "sweep t-end 0":
+        return ["sweep", "--we", "20", "--x", "0", "--t-end", "0", "--out", str(tmp / "sw")]
+    if case == "threads":
+        return [*SMALL, "--threads", "100000", "--out", str(tmp / "o")]
+    if case == "sigma inf":
+        return ["validate", "laplace", "--sigma", "inf", *TWO, "--json", str(tmp / "v.json")]
+    if case == "json path":
+        return ["validate", "kernel", *TWO, "--json", str(blocker / "sub" / "v.json")]
+    if case == "long value":
+        return [*SMALL, "--set", "we=" + "9" * 5000, "--out", str(tmp / "o")]
+    if case == "folder with files":
+        (tmp / "o").mkdir()
+        (tmp / "o" / "notes.txt").write_text("mine")
+        return [*SMALL, *TWO, "--out", str(tmp / "o")]
+    raise AssertionError(case)
+
+
+@pytest.mark.parametrize("case, needle", [
+    ("render no field", "field:"), ("render malformed", "is malformed"),
+    ("render output", "output: cannot write"), ("box inf", "box: every number must be finite"),
+    ("nested toml", "malformed TOML"), ("scheduler", "scheduler:"),
+    ("sweep t-end 0", "t-end:"), ("threads", "threads: must be in [1,"),
+    ("sigma inf", "sigma: must be a finite number"), ("json path", "json: cannot write"),
+    ("long value", "we:"), ("folder with files", "holds files but no taichi-drops run"),
+])
+def test_bad_input_is_one_short_line_and_exit_2(finished, tmp_path, capsys, case, needle):
+    args = _bad(tmp_path, finished, case)
+    capsys.readouterr()
+    rc = cli.main(args)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and needle in err[0], err
+    assert "Traceback" not in err[0] and len(err[0]) < 500
+    if case == "folder with files":
+        assert (tmp_path / "o" / "notes.txt").read_text() == "mine"
+        assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["notes.txt"]
+
+
+def test_regime_map_says_which_result_files_it_skipped(tmp_path, capsys):
+    d = tmp_path / "sw" / "cases" / "a"
+    d.mkdir(parents=True)
+    (d / "result.json").write_text("[1, 2]")
+    rc = cli.main(["regime-map", str(tmp_path / "sw")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and "skipped 1 unreadable or malformed" in err[0] and "no finished" in err[1]
+
+
+def test_an_interrupted_render_leaves_no_partial_file(finished, tmp_path, monkeypatch):
+    from taichi_drops import render
+
+    real, calls = render.panels, []
+
+    def stop_after_one(*a, **k):
+        calls.append(1)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(render, "panels", stop_after_one)
+    out = tmp_path / "movie.mp4"
+    assert cli.main(["render", str(finished), "-o", str(out)]) == 130
+    assert not out.exists() and not list(tmp_path.glob(".movie*"))
+
+
+def test_control_characters_are_stripped_from_descriptions():
+    assert config.printable("red\x1b[31m alarm\x07 ok") == "red [31m alarm  ok"
