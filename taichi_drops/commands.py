@@ -506,13 +506,19 @@ def bench(args: argparse.Namespace) -> int:
         raise ConfigError(f"pysph: no such interpreter {args.pysph!r}")
     over = _overrides(args)
     rt = _init(args)
-    rows = [square_droplet(n, args.steps, **over) for n in sizes]
     ref = None
-    if args.reference:
+    if args.reference:  # first: a script that fails says so before the long part
         cmd = [sys.executable, args.reference, "--n", str(max(sizes) // 2), "--steps", "200",
                "--threads", str(rt.threads), "--fp", str(rt.fp), "--arch", rt.arch]
-        done = subprocess.run(cmd, capture_output=True, text=True, check=True)
-        ref = json.loads(done.stdout.strip().splitlines()[-1])
+        done = subprocess.run(cmd, capture_output=True, text=True)
+        try:
+            ref = json.loads((done.stdout.strip().splitlines() or [""])[-1])
+            float(ref["particle_steps_per_s"])
+        except (ValueError, KeyError, TypeError):
+            tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+            raise ConfigError(f"reference: {args.reference} did not print the probe's JSON line "
+                              f"(exit {done.returncode}: {config_mod.short(tail, 80)})") from None
+    rows = [square_droplet(n, args.steps, **over) for n in sizes]
     peer = [_pysph(args.pysph, n, rt.threads) for n in sizes] if args.pysph else None
     print(f"{'particles':>10} {'acoustic steps':>15} {'wall s':>8} {'particle-steps/s':>17}"
           + ("  ratio to probe" if ref else "") + ("  PySPH p-steps/s (N)  ratio" if peer else ""))

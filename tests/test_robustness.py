@@ -306,6 +306,10 @@ def _bad(tmp: Path, finished: Path, case: str) -> list[str]:
         return ["validate", "kernel", *TWO, "--json", str(blocker / "sub" / "v.json")]
     if case == "long value":
         return [*SMALL, "--set", "we=" + "9" * 5000, "--out", str(tmp / "o")]
+    if case == "bench reference":
+        bad = tmp / "probe.py"
+        bad.write_text("raise SystemExit('broken probe')\n")
+        return ["bench", "--sizes", "1000", "--steps", "10", "--reference", str(bad), *TWO]
     if case == "folder with files":
         (tmp / "o").mkdir()
         (tmp / "o" / "notes.txt").write_text("mine")
@@ -320,6 +324,7 @@ def _bad(tmp: Path, finished: Path, case: str) -> list[str]:
     ("sweep t-end 0", "t-end:"), ("threads", "threads: must be in [1,"),
     ("sigma inf", "sigma: must be a finite number"), ("json path", "json: cannot write"),
     ("long value", "we:"), ("folder with files", "holds files but no taichi-drops run"),
+    ("bench reference", "did not print the probe's JSON line"),
 ])
 def test_bad_input_is_one_short_line_and_exit_2(finished, tmp_path, capsys, case, needle):
     args = _bad(tmp_path, finished, case)
