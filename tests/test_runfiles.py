@@ -3,6 +3,7 @@ signals, kill -9 recovery, blow-up and write failures, and the bad-input table."
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -277,3 +278,30 @@ def test_output_folder_with_a_different_run_is_refused(tmp_path, capsys):
     assert after == before  # nothing touched
     assert cli.main([*SMALL, "--we", "20", "--max-steps", "1", "--out", str(out), "--threads",
                      "2", "--overwrite"]) == 0
+
+
+PV_SCRIPT = """
+import sys
+from paraview.simple import XDMFReader
+r = XDMFReader(FileNames=[sys.argv[1]])
+r.UpdatePipelineInformation()
+for t in r.TimestepValues:
+    r.UpdatePipeline(t)
+    print(t, r.GetDataInformation().GetNumberOfPoints(), sorted(r.PointData.keys()))
+"""
+
+
+@pytest.mark.skipif(shutil.which("pvbatch") is None, reason="needs ParaView (pvbatch)")
+def test_paraview_opens_the_run_as_a_time_series(tmp_path):
+    out = tmp_path / "pv"
+    assert cli.main([*SMALL, "--t-end", "0.2", "--output-interval", "0.1", "--out", str(out),
+                     "--threads", "2"]) == 0
+    script = tmp_path / "pv.py"
+    script.write_text(PV_SCRIPT)
+    for cwd, arg in ((tmp_path, str(out / "run.xmf")), (out, "run.xmf")):  # inside the folder
+        p = subprocess.run(["pvbatch", str(script), arg], cwd=cwd, capture_output=True,
+                           text=True, timeout=300)
+        rows = [ln.split(" ", 2) for ln in p.stdout.splitlines() if ln[:1].isdigit()]
+        assert p.returncode == 0 and len(rows) == 3, p.stderr[-1000:]
+        assert all(int(r[1]) == len(io.open_run(out).snapshot(0)["x"]) for r in rows)
+        assert all("'p'" in r[2] and "'u'" in r[2] and "'fragment'" in r[2] for r in rows)
