@@ -19,6 +19,8 @@ SMALL = ["--preset", "stretching", "--resolution", "10", "--quiet"]
 SHORT = [*SMALL, "--t-end", "0.3", "--output-interval", "0.05", "--checkpoint-interval", "0.05"]
 ONE, TWO = ["--threads", "1"], ["--threads", "2"]  # a subprocess; this process (conftest)
 STRACE = shutil.which("strace")
+if STRACE and subprocess.run([STRACE, "-o", os.devnull, "true"]).returncode != 0:
+    STRACE = None  # present but not allowed to trace here (no ptrace in the container)
 
 
 def _run(*args, prefix=(), timeout=600):
@@ -63,7 +65,7 @@ def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(STRACE is None, reason="needs strace")
+@pytest.mark.skipif(STRACE is None, reason="needs strace, allowed to trace")
 @pytest.mark.parametrize("when", [3, 8, 14, 21, 30, 38, 47, 55])
 def test_kill_9_at_a_chosen_write_leaves_a_readable_run_and_resume_continues(tmp_path, when):
     """The run makes about 60 write calls in all (files are built in memory and written by
