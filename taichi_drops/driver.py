@@ -92,7 +92,6 @@ class RunOutput:
             self.snapshot()  # the final state
         self.writer.diagnostics(self.job.rows)
         self.writer.finish(summary)
-        self.writer.close()
         atomic_write_text(self.out / "diagnostics.json", _dumps(self.job.rows))
         atomic_write_text(self.out / "summary.json", _dumps(summary))
         self.release()
@@ -106,7 +105,6 @@ META_KEYS = ("t", "step", "acoustic_steps", "particle_steps", "wall", "next_diag
              "asr_totals", "last", "capacity", "next_pid", "collision", "config")
 COLLISION_KEYS = ("name", "rows", "t0", "wall", "tracker", "outcome")
 RESUME_MAY_CHANGE = ("t_end",)
-VECTORS = ("x", "u", "a", "f", "n", "dr")  # the record's 2-vectors
 
 
 def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64,
@@ -132,11 +130,11 @@ def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64
         pool, meta = read_checkpoint(path)
     except OSError as e:
         raise ConfigError(str(e)) from None
-    want = set(particle_type().members)
-    if set(pool) != want:
-        odd = sorted(want.symmetric_difference(pool))[0]
+    members = particle_type().members
+    if set(pool) != set(members):
+        odd = sorted(set(members).symmetric_difference(pool))[0]
         raise ConfigError(f"checkpoint: {path} has the wrong particle fields ({odd!r})")
-    shape = {k: (n, 2) if k in VECTORS else (n,) for k in pool}
+    shape = {k: (n, t.n) if hasattr(t, "n") else (n,) for k, t in members.items()}
     bad = [k for k, v in pool.items() if v.shape != shape[k]]
     if bad:
         raise ConfigError(f"checkpoint: {path}: field {bad[0]!r} has shape "

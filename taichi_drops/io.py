@@ -56,16 +56,6 @@ def _json(obj: Any) -> str:
     return json.dumps(obj, default=lambda v: v.tolist() if hasattr(v, "tolist") else float(v))
 
 
-def fresh(path: Path) -> Path:
-    """Create ``path`` as a new empty regular file: whatever was there (a stale temporary
-    file, a planted symbolic link) is removed first, and O_EXCL | O_NOFOLLOW refuse anything
-    that appears in between."""
-    if os.path.lexists(path):
-        os.unlink(path)
-    os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644))
-    return path
-
-
 def _what(e: BaseException) -> str:
     """The cause in a few words, on one line (HDF5's messages span lines and name the C
     call; the system's reason is inside them)."""
@@ -83,8 +73,11 @@ def write_bytes(path: Path, data: bytes, what: str) -> None:
     failure the temporary file is removed and ``path`` is as it was."""
     tmp = path.with_name(path.name + ".tmp")
     try:
-        fresh(tmp)
-        fd = os.open(tmp, os.O_WRONLY | os.O_NOFOLLOW)
+        # whatever is at the temporary name (a stale file, a planted link) is removed, and
+        # O_EXCL | O_NOFOLLOW refuse anything that appears in between
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644)
         try:
             view = memoryview(data)
             while view:
@@ -186,9 +179,6 @@ class RunWriter:
     def finish(self, summary: dict) -> None:
         self.outcome = _json(summary)
         self._commit()
-
-    def close(self) -> None:
-        """Nothing stays open between writes."""
 
     def _commit(self) -> None:
         """Rewrite the index ``run.h5`` (then ``run.xmf``) from what this writer holds."""
@@ -295,6 +285,30 @@ def _read_entry(path: Path, name: str) -> _Entry | None:
         return None
 
 
+def _pid_in(fd: int) -> int | None:
+    try:
+        return int(os.pread(fd, 32, 0).decode().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def lock_holder(folder: Path) -> int | None:
+    """The pid of the process holding ``folder``'s lock (:class:`FolderLock`), or None when
+    nobody holds it."""
+    try:
+        fd = os.open(folder / ".lock", os.O_RDONLY | os.O_NOFOLLOW)
+    except OSError:
+        return None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        fcntl.flock(fd, fcntl.LOCK_UN)  # it could be taken: nobody holds it
+        return None
+    except OSError:
+        return _pid_in(fd)
+    finally:
+        os.close(fd)
+
+
 class FolderLock:
     """An exclusive lock of a run folder for as long as one process writes it (``flock`` on
     ``.lock``, released by the kernel when the process dies, so kill -9 leaves no stale lock)."""
@@ -308,7 +322,7 @@ class FolderLock:
         try:
             fcntl.flock(self.fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            other = os.pread(self.fd, 64, 0).decode(errors="replace").strip() or "unknown"
+            other = _pid_in(self.fd) or "unknown"
             os.close(self.fd)
             raise ConfigError(f"out: {out} is being written by another taichi-drops process "
                               f"(pid {other}); wait for it or choose another --out") from None

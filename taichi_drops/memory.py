@@ -5,7 +5,7 @@ record twice (the pool and its sort scratch), the per-particle fields of the nei
 the adaptive resolution and the fragment labeller, and the host's numpy copies during set-up,
 snapshots and checkpoints. It errs high: the stretching preset's peak resident set (fp64, two
 steps and a checkpoint, one thread) was 349 / 419 / 485 MiB for 8,400 / 33,600 / 134,400
-particles against estimates of 410 / 439 / 556 MiB.
+particles against estimates of 410 / 439 / 555 MiB.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pathlib import Path
 from .config import Config, ConfigError
 
 REAL_FIELDS = 24  # reals of one particle record (state.particle_type: 6 vectors, 12 scalars)
-INT_FIELDS = 7  # its 32-bit integers
+INT_FIELDS = 6  # its 32-bit integers
 EXTRA = 200  # other per-particle device fields and host copies [bytes]
 BASE = 400 * 2**20  # Python, Taichi and its compiled kernels [bytes]
 

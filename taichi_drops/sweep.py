@@ -11,7 +11,6 @@ The results table (``results.csv``, ``results.json``) and the regime map (``regi
 from __future__ import annotations
 
 import csv
-import fcntl
 import itertools
 import json
 import os
@@ -111,27 +110,19 @@ def finished(spec: dict, rows: dict[str, dict]) -> bool:
 
 
 def stop_cases(specs: list[dict], sig: int = signal.SIGTERM) -> list[int]:
-    """Send ``sig`` to every case process still writing its folder (the pid in the folder's
-    lock, while the lock is held); they checkpoint and exit. Returns the pids signalled."""
+    """Send ``sig`` to every case process still writing its folder (the holder of the
+    folder's lock); they checkpoint and exit. Returns the pids signalled."""
+    from .io import lock_holder
+
     pids = []
     for spec in specs:
-        lock = Path(spec["dir"]) / "run" / ".lock"
-        try:
-            fd = os.open(lock, os.O_RDONLY | os.O_NOFOLLOW)
-        except OSError:
-            continue
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            fcntl.flock(fd, fcntl.LOCK_UN)  # nobody holds it: the case is not running
-        except OSError:
+        pid = lock_holder(Path(spec["dir"]) / "run")
+        if pid is not None:
             try:
-                pid = int(os.pread(fd, 32, 0).decode().strip())
                 os.kill(pid, sig)
                 pids.append(pid)
-            except (ValueError, OSError):
+            except OSError:
                 pass
-        finally:
-            os.close(fd)
     return pids
 
 

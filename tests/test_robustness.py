@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import taichi as ti
 
 from taichi_drops import cli, config, io
 from taichi_drops.simulation import BlowUp, Simulation
@@ -206,6 +207,16 @@ def test_a_run_too_big_for_memory_is_refused_before_allocating(tmp_path, capsys,
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and needle in err[0] and "GiB" in err[0], err
     assert not out.exists()
+
+
+def test_memory_estimate_counts_the_particle_record():
+    from taichi_drops import memory
+    from taichi_drops.state import particle_type
+
+    members = particle_type().members.values()
+    ints = sum(1 for t in members if t == ti.i32)
+    reals = sum(getattr(t, "n", 1) for t in members if t != ti.i32)
+    assert (reals, ints) == (memory.REAL_FIELDS, memory.INT_FIELDS)
 
 
 def test_memory_estimate_errs_high_but_not_absurdly():
