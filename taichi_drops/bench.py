@@ -24,10 +24,10 @@ def square_droplet(n_target: int, steps: int = 200, **overrides) -> dict:
     base.update(overrides)
     cfg = config.make(**base)
     sim = Simulation(cfg)
-    sim.advance(1e9, max_steps=3)  # compile the kernels
+    sim.run(1e9, max_steps=3)  # compile the kernels
     a0, t0 = sim.acoustic_steps, time.perf_counter()
     while sim.acoustic_steps - a0 < steps:
-        sim.advance(1e9, max_steps=1)
+        sim.run(1e9, max_steps=1)
     import taichi as ti
 
     ti.sync()
@@ -50,11 +50,11 @@ def two_drop_box(asr: bool, outer_steps: int, resolution: int = 40,
     cfg = config.make(**base)
     t_setup = time.perf_counter()
     sim = Simulation(cfg)
-    sim.advance(1e9, max_steps=2)
+    sim.run(1e9, max_steps=2)
     setup = time.perf_counter() - t_setup
     t0, a0, s0 = sim.t, sim.asr_totals["wall_s"], sim.particle_steps
     w0 = time.perf_counter()
-    sim.advance(1e9, max_steps=outer_steps)
+    sim.run(1e9, max_steps=outer_steps)
     import taichi as ti
 
     ti.sync()

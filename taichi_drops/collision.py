@@ -1,120 +1,86 @@
-"""A collision run: the simulation plus outcome analysis, diagnostics and the stop criterion.
+"""A collision run: the simulation with its outcome analysis, which may stop it when settled.
 
-Every ``analysis_interval`` time units the liquid fragments are labelled and reduced on the
-device (analysis/fragments.py), the outcome is classified (analysis/outcome.py) and one row of
-diagnostics is recorded; the run stops at ``t_end`` or, with ``stop_when_settled``, as soon as
-the outcome is settled. Host glue only: no files, windows or progress bars.
+:class:`OutcomeAnalysis` is a callback of :meth:`Simulation.run`, every ``analysis_interval``
+time units and at the end: the liquid fragments are labelled and reduced on the device
+(analysis/fragments.py), the outcome is classified (analysis/outcome.py) and one row of the
+run's diagnostics is recorded; with ``stop_when_settled`` it stops the run as soon as the
+outcome is settled. :class:`CollisionRun` puts the two together. Host glue only: no files,
+windows or progress bars (those are the caller's callbacks).
 """
 
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Callable
-from dataclasses import asdict
+from collections.abc import Sequence
 
 import numpy as np
 
 from .analysis.outcome import Outcome, OutcomeTracker
 from .config import Config
+from .schedule import Callback
 from .simulation import BlowUp, Simulation
-
-TRACKED = ("touched", "topology", "since", "e_avail", "l_circle", "deformation", "_t", "box",
-           "t_breakup")
 
 
 class Interrupted(Exception):
-    """Raised from a step callback to stop a run between two outer steps (signals)."""
+    """Raised from a callback to stop a run between two outer steps (signals)."""
 
 
-class CollisionRun:
-    def __init__(self, cfg: Config, name: str = "", restore: tuple[dict, dict] | None = None,
-                 **sim_kw):
-        """A new run, or with ``restore = (pool, meta)`` from :meth:`checkpoint` its
-        continuation."""
-        self.cfg, self.name = cfg, name
-        self.sim = Simulation(cfg, diag_interval=cfg.analysis_interval, restore=restore,
-                              **sim_kw)
-        d_l, d_s = 1.0, cfg.delta
-        self.m_small = math.pi * d_s**2 / 4.0  # rho_L = 1
-        self.tracker = OutcomeTracker(self.m_small, cfg.sigma, 1.0, 0.0, None,
-                                      settle_time=cfg.settle_time, relax=cfg.settle_relax)
-        self.l_ratio = math.sqrt(d_l**2 + d_s**2) / (d_l + d_s)  # one circle / two circles
+class OutcomeAnalysis:
+    """Fragments, outcome and one diagnostics row per call; ``sim.stop`` once settled."""
+
+    name = "outcome"
+
+    def __init__(self, cfg: Config):
+        self.cfg = cfg
+        self.m_small = math.pi * cfg.delta**2 / 4.0  # rho_L = 1
+        # one circle of the merged area over the two circles' perimeters
+        self.l_ratio = math.sqrt(1.0 + cfg.delta**2) / (1.0 + cfg.delta)
         self.rows: list[dict] = []
+        self.t0: dict[str, float] = {}  # totals at the start
+        self.tracker: OutcomeTracker | None = None
         self.outcome: Outcome | None = None
-        self.stop_reason = ""
-        self.error = ""
-        self.wall = 0.0
-        self._running_since: float | None = None
-        self._t0 = self.sim.solver.totals_dict()
-        if restore is not None:
-            m = restore[1]["collision"]
-            self.rows, self._t0, self.wall = m["rows"], m["t0"], m["wall"]
-            tr = self.tracker
-            for k in TRACKED:
-                if k in m["tracker"]:  # checkpoints older than t_breakup lack it
-                    setattr(tr, k, m["tracker"][k])
-            tr.topology = tuple(tr.topology) if tr.topology is not None else None
-            tr.last = Outcome(**m["outcome"]) if m["outcome"] else None
-            self.outcome = tr.last
 
-    def checkpoint(self) -> tuple[dict, dict]:
-        """Everything :meth:`__init__` needs to continue this run bit for bit."""
-        pool, meta = self.sim.checkpoint()
-        tr = self.tracker
-        wall = self.wall  # a checkpoint taken mid-run counts the wall time of this run so far
-        if self._running_since is not None:
-            wall += time.perf_counter() - self._running_since
-        meta["collision"] = dict(
-            name=self.name, rows=self.rows, t0=self._t0, wall=wall,
-            tracker={k: getattr(tr, k) for k in TRACKED},
-            outcome=asdict(tr.last) if tr.last is not None else None)
-        return pool, meta
-
-    def _calibrate(self, tot: dict[str, float]) -> None:
+    def _start(self, sim: Simulation, length: float) -> None:
         """At the first analysis the drops are still circles: the measured interface length
         (sum |grad c| V) sets the one-circle length in the same measure, and the available
         energy is the liquid's kinetic energy plus the surface energy above one circle."""
-        tr = self.tracker
-        tr.box = self.sim.solver.grid.box.to_numpy()
-        tr.l_circle = self.l_ratio * tot["interface_length"]
-        tr.e_avail = self._t0["ke_liquid"] + self.cfg.sigma * (1.0 - self.l_ratio) * \
-            tot["interface_length"]
+        sigma = self.cfg.sigma
+        self.tracker = OutcomeTracker(
+            self.m_small, sigma,
+            e_avail=self.t0["ke_liquid"] + sigma * (1.0 - self.l_ratio) * length,
+            l_circle=self.l_ratio * length, box=tuple(sim.solver.grid.box.to_numpy()),
+            settle_time=self.cfg.settle_time, relax=self.cfg.settle_relax)
 
-    def analyse(self) -> dict:
-        sim = self.sim
+    def __call__(self, sim: Simulation) -> None:
+        first = self.tracker is None
+        if first:
+            self.t0 = sim.totals()
         frags = sim.fragments()
-        if not self.rows:  # the interface measure |grad c| of the initial state
+        if first:  # the interface measure |grad c| of the initial state
             sim.solver.density_reinit(False)
             sim.solver.update_outer_forces()
-        tot = sim.solver.totals_dict()
-        if not self.rows:
-            self._calibrate(tot)
-        out = self.tracker.update(sim.t, frags, tot["interface_length"])
-        self.outcome = out
+        tot = sim.totals()
+        if first:
+            self._start(sim, tot["interface_length"])
+        tr = self.tracker
+        out = self.outcome = tr.update(sim.t, frags, tot["interface_length"])
         gap_p, gap_n = sim.labeler().gap_pressure()
         n_liq = sum(f.n for f in frags)
-        t0 = self._t0
-        row = dict(
+        t0 = self.t0
+        self.rows.append(dict(
             t=sim.t, step=sim.step, dt=sim.last.get("dt", math.nan),
             ke_liquid=tot["ke_liquid"], ke=tot["ke"],
             surface_energy=self.cfg.sigma * tot["interface_length"],
-            deformation=self.tracker.deformation,
+            deformation=tr.deformation,
             mass_error_liquid=abs(tot["mass_liquid"] - t0["mass_liquid"]) / t0["mass_liquid"],
             mass_error_gas=abs(tot["mass_gas"] - t0["mass_gas"]) / t0["mass_gas"],
             momentum_x=tot["px"], momentum_y=tot["py"],
             momentum_drift=math.hypot(tot["px"] - t0["px"], tot["py"] - t0["py"]) /
             self.p_ref, n_fragments=out.n_fragments, n_satellites=out.n_satellites,
             debris_mass=out.debris_mass, outcome=out.outcome, gap_pressure_max=gap_p,
-            gap_particles=gap_n, touched=self.tracker.touched, n_liquid=n_liq, n_gas=sim.n - n_liq)
-        self.rows.append(row)
-        return row
-
-    def _gap_before_contact(self) -> float | None:
-        """Largest gas pressure in the film between the drops while they were still apart."""
-        film = [r["gap_pressure_max"] for r in self.rows
-                if r["gap_particles"] and r["n_fragments"] >= 2 and not r["touched"]]
-        return float(np.max(film)) if film else None
+            gap_particles=gap_n, touched=tr.touched, n_liquid=n_liq, n_gas=sim.n - n_liq))
+        if self.cfg.stop_when_settled and tr.settled:
+            sim.stop(f"settled: {tr.settled}")
 
     @property
     def p_ref(self) -> float:
@@ -122,51 +88,77 @@ class CollisionRun:
         ml = math.pi / 4.0
         return self.m_small * ml / (ml + self.m_small)
 
-    def run(self, callback: Callable[[Simulation], None] | None = None,
-            max_steps: int | None = None,
-            on_analysis: Callable[[CollisionRun], None] | None = None) -> Outcome:
-        """Advance to t_end or until settled. Analyses fall on a fixed grid of multiples of
-        analysis_interval (the outer steps are cut to meet them), so a resumed run takes the
-        same steps as an uninterrupted one. ``callback`` runs after every outer step and may
-        raise :class:`Interrupted`; ``on_analysis`` after every analysis."""
-        cfg, sim = self.cfg, self.sim
-        start = sim.step
-        t0 = self._running_since = time.perf_counter()
-        iv = cfg.analysis_interval
+    def state_dict(self) -> dict:
+        return dict(rows=self.rows, t0=self.t0,
+                    tracker=self.tracker.state_dict() if self.tracker else None)
+
+    def load_state_dict(self, d: dict) -> None:
+        self.rows, self.t0 = list(d["rows"]), dict(d["t0"])
+        self.tracker = OutcomeTracker.from_state(d["tracker"]) if d["tracker"] else None
+        self.outcome = self.tracker.last if self.tracker else None
+
+
+class CollisionRun:
+    """A collision of ``cfg`` (named ``name``, a preset or "custom"): the simulation and its
+    outcome analysis; :meth:`run` takes the caller's callbacks (signals, progress, files)."""
+
+    def __init__(self, cfg: Config, name: str = "", restore: tuple[dict, dict] | None = None,
+                 **sim_kw):
+        """A new run, or with ``restore = (pool, meta)`` from :meth:`Simulation.checkpoint`
+        its continuation."""
+        self.cfg, self.name = cfg, name
+        self.sim = Simulation(cfg, restore=restore, **sim_kw)
+        self.analysis = OutcomeAnalysis(cfg)
+        self.analysis_cb = Callback(self.analysis, every=cfg.analysis_interval, at_end=True)
+        self.sim.adopt([self.analysis_cb])
+        self.error = ""
+
+    @property
+    def rows(self) -> list[dict]:
+        return self.analysis.rows
+
+    @property
+    def outcome(self) -> Outcome | None:
+        return self.analysis.outcome
+
+    @property
+    def tracker(self) -> OutcomeTracker | None:
+        return self.analysis.tracker
+
+    @property
+    def stop_reason(self) -> str:
+        return self.sim.stop_reason
+
+    @stop_reason.setter
+    def stop_reason(self, reason: str) -> None:
+        self.sim.stop_reason = reason
+
+    def callbacks(self, before: Sequence[Callback] = (),
+                  after: Sequence[Callback] = ()) -> list[Callback]:
+        """The run's callback list: ``before`` (signals, progress), the analysis, ``after``
+        (writers, which see the analysis of the same instant)."""
+        return [*before, self.analysis_cb, *after]
+
+    def run(self, before: Sequence[Callback] = (), after: Sequence[Callback] = (),
+            max_steps: int | None = None) -> Outcome | None:
+        """Advance to t_end or until settled; a blow-up ends the run with :attr:`error` set.
+        Analyses fall on a fixed grid of multiples of analysis_interval (the outer steps are
+        cut to meet them), so a resumed run takes the same steps as an uninterrupted one."""
         try:
-            if not self.rows:
-                self.analyse()
-                if on_analysis is not None:
-                    on_analysis(self)
-            while sim.t < cfg.t_end - 1e-12:
-                left = None if max_steps is None else max_steps - (sim.step - start)
-                if left is not None and left <= 0:
-                    self.stop_reason = f"max_steps ({max_steps}) reached"
-                    break
-                t_next = min(cfg.t_end, iv * (math.floor(sim.t / iv + 1e-9) + 1))
-                try:
-                    sim.advance(t_next, callback=callback, max_steps=left)
-                except BlowUp as e:
-                    self.error = str(e)
-                    self.stop_reason = "blow-up"
-                    break
-                if sim.t < t_next - 1e-12:
-                    continue  # max_steps ran out inside the interval
-                self.analyse()
-                if on_analysis is not None:
-                    on_analysis(self)
-                settled = self.tracker.settled
-                if cfg.stop_when_settled and settled:
-                    self.stop_reason = f"settled: {settled}"
-                    break
-            else:
-                self.stop_reason = "t_end reached"
-                if self.tracker.settled:
-                    self.stop_reason += f" (settled: {self.tracker.settled})"
-        finally:
-            self.wall += time.perf_counter() - t0
-            self._running_since = None
+            reason = self.sim.run(self.cfg.t_end, self.callbacks(before, after), max_steps)
+            tr = self.tracker
+            if reason.startswith("t_end") and tr is not None and tr.settled:
+                self.sim.stop_reason += f" (settled: {tr.settled})"
+        except BlowUp as e:
+            self.error = str(e)
+            self.sim.stop_reason = "blow-up"
         return self.outcome
+
+    def _gap_before_contact(self) -> float | None:
+        """Largest gas pressure in the film between the drops while they were still apart."""
+        film = [r["gap_pressure_max"] for r in self.rows
+                if r["gap_particles"] and r["n_fragments"] >= 2 and not r["touched"]]
+        return float(np.max(film)) if film else None
 
     def summary(self) -> dict:
         cfg, sim, out = self.cfg, self.sim, self.outcome
@@ -187,13 +179,13 @@ class CollisionRun:
                         t_end=cfg.t_end),
             outcome=name, outcome_at_stop=out.outcome, settled=settled,
             reason=out.reason, n_fragments=out.n_fragments, n_satellites=out.n_satellites,
-            debris_mass_fraction=out.debris_mass / (math.pi / 4.0 + self.m_small),
+            debris_mass_fraction=out.debris_mass / (math.pi / 4.0 + self.analysis.m_small),
             mass_exchange=out.mass_exchange, fragments=out.table,
             touched=self.tracker.touched, t_breakup=self.tracker.t_breakup,
             mass_error=max(max(r["mass_error_liquid"], r["mass_error_gas"]) for r in rows),
             momentum_drift=max(r["momentum_drift"] for r in rows),
             gap_pressure_max=self._gap_before_contact(),
             outer_steps=sim.step, acoustic_steps=sim.acoustic_steps, t=sim.t,
-            particles=sim.n, wall_s=self.wall, wall_s_solver=sim.wall,
+            particles=sim.n, wall_s=sim.wall, wall_s_solver=sim.wall_steps,
             particle_steps_per_s=sim.particle_steps_per_s,
             stop_reason=self.stop_reason, error=self.error)

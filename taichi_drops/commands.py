@@ -75,7 +75,10 @@ def run(args: argparse.Namespace) -> int:
 
         reason = live.why_not()
         if not reason:
-            frames = live.run_live(cfg, name, max_frames=args.max_steps, shots=Path("."))
+            from .collision import CollisionRun
+
+            frames = live.run_live(cfg, name, lambda c: CollisionRun(c, name),
+                                   max_frames=args.max_steps, shots=Path("."))
             print(f"{name}: live window closed after {frames} frames")
             return 0
         args.video = args.video or "velocity"
@@ -337,7 +340,7 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     with stop_on_signals(folder=out) as check:
         try:
             _run_with_progress(job, getattr(args, "max_steps", None), args.quiet, check,
-                               files.on_analysis)
+                               files.callback)
         except Interrupted as e:
             job.stop_reason = f"interrupted ({e})"
             files.checkpoint()
@@ -369,9 +372,12 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     return 0
 
 
-def _run_with_progress(job, max_steps: int | None, quiet: bool, check, on_analysis) -> None:
+def _run_with_progress(job, max_steps: int | None, quiet: bool, check, files) -> None:
+    from .schedule import Callback
+
+    signals = Callback(check, name="signals")
     if quiet:
-        job.run(callback=check, max_steps=max_steps, on_analysis=on_analysis)
+        job.run([signals], [files], max_steps=max_steps)
         return
     from rich.progress import (
         BarColumn,
@@ -385,20 +391,20 @@ def _run_with_progress(job, max_steps: int | None, quiet: bool, check, on_analys
     cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f} D/U"), BarColumn(),
             TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
             TimeRemainingColumn())
-    t0 = time.perf_counter()
+    t0, s0 = time.perf_counter(), sim.particle_steps
     with Progress(*cols, transient=False) as prog:
         task = prog.add_task("run", total=t_end, info="")
 
-        def cb(s) -> None:
-            check(s)
-            if s.step % 5 == 0:
-                out = job.outcome.outcome if job.outcome else ""
-                info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | N {s.n} | "
-                        f"{s.particle_steps / max(time.perf_counter() - t0, 1e-9):.3g} p-steps/s"
-                        f" | {out}")
-                prog.update(task, completed=s.t, info=info)
+        def progress(s) -> None:
+            if not s.last:
+                return
+            out = job.outcome.outcome if job.outcome else ""
+            rate = (s.particle_steps - s0) / max(time.perf_counter() - t0, 1e-9)
+            info = (f"dt {s.last['dt']:.2e} ({s.last['binding_acoustic']}) | N {s.n} | "
+                    f"{rate:.3g} p-steps/s | {out}")
+            prog.update(task, completed=s.t, info=info)
 
-        job.run(callback=cb, max_steps=max_steps, on_analysis=on_analysis)
+        job.run([signals, Callback(progress, every_steps=5)], [files], max_steps=max_steps)
         prog.update(task, completed=t_end if job.stop_reason.startswith("settled") else sim.t)
 
 

@@ -32,12 +32,20 @@ from .io import (
     read_checkpoint,
     write_checkpoint,
 )
+from .schedule import Callback
+from .simulation import CLOCK
 from .state import particle_type
 
 SIGNAL_STATUS = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
 class RunOutput:
+    """The files of a run. :attr:`callback` runs at each analysis instant (after the analysis):
+    a snapshot at the first one at or after each multiple of output_interval, a checkpoint at
+    the first one at or after each multiple of checkpoint_interval."""
+
+    name = "files"
+
     def __init__(self, out: Path, job: CollisionRun, resume: bool = False):
         self.out, self.job = out, job
         cfg = job.cfg
@@ -48,9 +56,15 @@ class RunOutput:
         except BaseException:
             self.lock.release()
             raise
-        t = job.sim.t
-        self.last_out = math.floor(t / cfg.output_interval + 1e-9) if resume else -1
-        self.last_ckpt = math.floor(t / cfg.checkpoint_interval + 1e-9) if resume else 0
+        self.last_out, self.last_ckpt = -1, 0  # no checkpoint at t = 0
+        self.callback = Callback(self, every=cfg.analysis_interval, at_end=True)
+        job.sim.adopt([self.callback])
+
+    def state_dict(self) -> dict:
+        return dict(last_out=self.last_out, last_ckpt=self.last_ckpt)
+
+    def load_state_dict(self, d: dict) -> None:
+        self.last_out, self.last_ckpt = int(d["last_out"]), int(d["last_ckpt"])
 
     def _prepare(self, resume: bool) -> None:
         out = self.out
@@ -66,23 +80,24 @@ class RunOutput:
     def release(self) -> None:
         self.lock.release()
 
-    def on_analysis(self, job: CollisionRun) -> None:
-        t, cfg = job.sim.t, job.cfg
+    def __call__(self, sim) -> None:
+        t, cfg = sim.t, self.job.cfg
         k = math.floor(t / cfg.output_interval + 1e-9)
         if k > self.last_out:
-            self.snapshot()
             self.last_out = k
+            self.snapshot()
         k = math.floor(t / cfg.checkpoint_interval + 1e-9)
         if k > self.last_ckpt:
-            self.checkpoint()
             self.last_ckpt = k
+            self.checkpoint()
 
     def snapshot(self) -> None:
         s = self.job.sim.snapshot()
         self.writer.snapshot(self.job.sim.t, self.job.sim.step, s)
 
     def checkpoint(self) -> None:
-        pool, meta = self.job.checkpoint()
+        pool, meta = self.job.sim.checkpoint(self.job.callbacks(after=[self.callback]))
+        meta["name"] = self.job.name
         meta["config"] = self.cfg_dict
         write_checkpoint(self.out / "checkpoint.h5", pool, meta)
         self.writer.diagnostics(self.job.rows)
@@ -101,10 +116,42 @@ def _dumps(obj) -> str:
     return json.dumps(obj, indent=2, default=float)
 
 
-META_KEYS = ("t", "step", "acoustic_steps", "particle_steps", "wall", "next_diag", "diag_rows",
-             "asr_totals", "last", "capacity", "next_pid", "collision", "config")
-COLLISION_KEYS = ("name", "rows", "t0", "wall", "tracker", "outcome")
+META_KEYS = ("clock", "asr_totals", "last", "capacity", "next_pid", "callbacks", "name",
+             "config")
+CLOCK_KEYS = (*CLOCK, "last_asr_step")
 RESUME_MAY_CHANGE = ("t_end",)
+
+
+def upgrade_meta(meta: dict) -> dict:
+    """A checkpoint written before the run loop took callbacks (to 2026-12-16, keys t, step,
+    ..., collision) in today's layout; any other is returned as it is."""
+    if "clock" in meta or "collision" not in meta or "config" not in meta:
+        return meta
+    try:
+        cfg = config_mod.make(**meta["config"])
+        c, tr = meta["collision"], dict(meta["collision"]["tracker"])
+        rows = c["rows"]
+        t = float(meta["t"])
+        tracker = dict(m_small=math.pi * cfg.delta**2 / 4.0, sigma=cfg.sigma,
+                       settle_time=cfg.settle_time, relax=cfg.settle_relax,
+                       t_breakup=tr.get("t_breakup"), last=c["outcome"],
+                       **{k: tr[k] for k in ("touched", "topology", "since", "e_avail",
+                                             "l_circle", "deformation", "_t", "box")})
+        last = dict(last_t=rows[-1]["t"], last_step=rows[-1]["step"]) if rows else \
+            dict(last_t=-math.inf, last_step=-1)
+        files = dict(last_out=math.floor(t / cfg.output_interval + 1e-9),
+                     last_ckpt=math.floor(t / cfg.checkpoint_interval + 1e-9))
+        return dict(
+            clock=dict(t=t, step=meta["step"], acoustic_steps=meta["acoustic_steps"],
+                       particle_steps=meta["particle_steps"], wall=c["wall"],
+                       wall_steps=meta["wall"], last_asr_step=-1),
+            asr_totals=meta["asr_totals"], last=meta["last"], capacity=meta["capacity"],
+            next_pid=meta["next_pid"], name=c["name"], config=meta["config"],
+            callbacks=dict(outcome=dict(last, func=dict(rows=rows, t0=c["t0"],
+                                                        tracker=tracker if rows else None)),
+                           files=dict(last, func=files)))
+    except (KeyError, TypeError, ValueError, IndexError):
+        return meta  # load_checkpoint names what is missing
 
 
 def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64,
@@ -120,14 +167,16 @@ def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64
         n, meta = peek_checkpoint(path)
     except OSError as e:
         raise ConfigError(str(e)) from None
+    meta = upgrade_meta(meta)
     missing = [k for k in META_KEYS if k not in meta] or [
-        f"collision.{k}" for k in COLLISION_KEYS if k not in meta.get("collision", {})]
+        f"clock.{k}" for k in CLOCK_KEYS if k not in meta.get("clock", {})]
     if missing or not isinstance(meta.get("capacity"), int):
         raise ConfigError(f"checkpoint: {path} is not a taichi-drops checkpoint (no "
                           f"{(missing or ['capacity'])[0]!r})")
     memory.check(max(n, meta["capacity"]), fp, max_memory_gib, "checkpoint", 1.0)
     try:
         pool, meta = read_checkpoint(path)
+        meta = upgrade_meta(meta)
     except OSError as e:
         raise ConfigError(str(e)) from None
     members = particle_type().members
@@ -154,7 +203,7 @@ def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64
         raise ConfigError(f"resume: the checkpoint's config differs from {out / 'config.json'} "
                           f"in {k!r} ({ckpt[k]!r} against {folder.get(k)!r}); it belongs to "
                           "another run")
-    return CollisionRun(cfg, meta["collision"]["name"], restore=(pool, meta))
+    return CollisionRun(cfg, meta["name"], restore=(pool, meta))
 
 
 @contextmanager

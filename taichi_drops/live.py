@@ -11,15 +11,16 @@ a software one) and, for a visible window, a display (xvfb-run gives a virtual o
 import ctypes.util
 import glob
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import taichi as ti
 
 from . import config as config_mod
-from .collision import CollisionRun
 from .config import ConfigError
 from .render import CATEGORIES, FIELDS, category_limits, colormap
+from .schedule import Callback
 from .state import LIQUID, ParticleState
 
 FIELD_NAMES = tuple(FIELDS)  # velocity, pressure, phase, drop
@@ -123,66 +124,103 @@ def offscreen_frame(state: ParticleState, view, field: str, clim, res=(640, 400)
     return img
 
 
-def run_live(cfg, name: str, res=(1280, 720), max_frames: int | None = None,
-             show_window: bool = True, shots: Path = Path(".")) -> int:
-    """The interactive loop (one analysis interval of simulated time per frame); returns the
-    number of frames drawn."""
-    window = ti.ui.Window(f"taichi-drops: {name}", res, vsync=True, show_window=show_window)
-    canvas, gui = window.get_canvas(), window.get_gui()
-    state = dict(field=0, gas=0, paused=False, shot=0, msg="")
-    params = dict(we=cfg.we, x=cfg.x, delta=cfg.delta)
+class LiveWindow:
+    """The window's frame as a callback of the run (after the analysis of the same instant):
+    events, controls, drawing. While paused it keeps drawing without stepping; closing the
+    window, a restart or ``max_frames`` stop the run (``restart`` then holds the new values)."""
 
-    def start(c):
-        job = CollisionRun(c, name)
-        return job, LiveView(job.sim.state, fitted_view(c.box, res))
+    name = "live"
 
-    job, lv = start(cfg)
-    frames = 0
-    while window.running and (max_frames is None or frames < max_frames):
-        restart = False
+    def __init__(self, window, cfg, name: str, res, shots: Path,
+                 max_frames: int | None = None):
+        self.window, self.cfg, self.title, self.res = window, cfg, name, res
+        self.canvas, self.gui = window.get_canvas(), window.get_gui()
+        self.ui = dict(field=0, gas=0, paused=False, shot=0, msg="")
+        self.params = dict(we=cfg.we, x=cfg.x, delta=cfg.delta)
+        self.shots, self.max_frames = shots, max_frames
+        self.frames = 0
+        self.restart = None
+        self.view: LiveView | None = None
+        self.outcome = ""  # the run's outcome so far, shown in the controls
+
+    @property
+    def open(self) -> bool:
+        return self.window.running and (self.max_frames is None or
+                                        self.frames < self.max_frames)
+
+    def __call__(self, sim) -> None:
+        self.frame(sim)
+        while self.open and self.ui["paused"] and self.restart is None:
+            self.frame(sim)
+        if not self.open or self.restart is not None:
+            sim.stop("live window: " + ("restart" if self.restart is not None else "closed"))
+
+    def frame(self, sim) -> None:
+        """Events, controls and one drawn frame of ``sim``'s state."""
+        ui, window = self.ui, self.window
+        want_restart = False
         for e in window.get_events(ti.ui.PRESS):
             if e.key == ti.ui.SPACE:
-                state["paused"] = not state["paused"]
+                ui["paused"] = not ui["paused"]
             elif e.key == "f":
-                state["field"] = (state["field"] + 1) % len(FIELD_NAMES)
+                ui["field"] = (ui["field"] + 1) % len(FIELD_NAMES)
             elif e.key == "g":
-                state["gas"] = (state["gas"] + 1) % len(GAS)
+                ui["gas"] = (ui["gas"] + 1) % len(GAS)
             elif e.key == "s":
-                path = shots / f"{name}-{state['shot']:03d}.png"
+                path = self.shots / f"{self.title}-{ui['shot']:03d}.png"
                 window.save_image(str(path))
-                state["shot"] += 1
-                state["msg"] = f"saved {path}"
+                ui["shot"] += 1
+                ui["msg"] = f"saved {path}"
             elif e.key == "r":
-                restart = True
+                want_restart = True
             elif e.key == ti.ui.ESCAPE:
                 window.running = False
-        with gui.sub_window("controls", 0.01, 0.01, 0.3, 0.3) as w:
-            params["we"] = w.slider_float("We", params["we"], 1.0, 150.0)
-            params["x"] = w.slider_float("x", params["x"], 0.0, 0.95)
-            params["delta"] = w.slider_float("Delta", params["delta"], 0.25, 1.0)
-            restart |= w.button("restart with these values")
-            out = job.outcome.outcome if job.outcome else ""
-            w.text(f"t = {job.sim.t:.2f} D/U   {out}")
-            w.text(f"{FIELD_NAMES[state['field']]} ({FIELDS[FIELD_NAMES[state['field']]][0]}),"
-                   f" gas {GAS[state['gas']]}   [space f g s r]")
-            if state["msg"]:
-                w.text(state["msg"])
-        if restart:
+        with self.gui.sub_window("controls", 0.01, 0.01, 0.3, 0.3) as w:
+            p = self.params
+            p["we"] = w.slider_float("We", p["we"], 1.0, 150.0)
+            p["x"] = w.slider_float("x", p["x"], 0.0, 0.95)
+            p["delta"] = w.slider_float("Delta", p["delta"], 0.25, 1.0)
+            want_restart |= w.button("restart with these values")
+            w.text(f"t = {sim.t:.2f} D/U   {self.outcome}")
+            w.text(f"{FIELD_NAMES[ui['field']]} ({FIELDS[FIELD_NAMES[ui['field']]][0]}),"
+                   f" gas {GAS[ui['gas']]}   [space f g s r]")
+            if ui["msg"]:
+                w.text(ui["msg"])
+        if want_restart:
             try:
-                cfg = config_mod.make(cfg, **params)
-                job, lv = start(cfg)
-                state["msg"] = ""
+                self.restart = config_mod.make(self.cfg, **self.params)
+                ui["msg"] = ""
             except ConfigError as e:
-                state["msg"] = str(e)
-        if not state["paused"] and job.sim.t < cfg.t_end:
-            t_next = min(cfg.t_end, job.sim.t + cfg.analysis_interval)
-            job.sim.advance(t_next)
-            job.analyse()
-            if lv.state is not job.sim.state:  # the pool grew: new fields
-                lv = LiveView(job.sim.state, lv.extent)
-        field = FIELD_NAMES[state["field"]]
-        lv.draw(canvas, field, limits(cfg, field), GAS[state["gas"]])
+                ui["msg"] = str(e)
+        if self.view is None or self.view.state is not sim.state:  # a new run, or it grew
+            self.view = LiveView(sim.state, fitted_view(self.cfg.box, self.res))
+        field = FIELD_NAMES[ui["field"]]
+        self.view.draw(self.canvas, field, limits(self.cfg, field), GAS[ui["gas"]])
         window.show()
-        frames += 1
+        self.frames += 1
+
+
+def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
+             max_frames: int | None = None, show_window: bool = True,
+             shots: Path = Path(".")) -> int:
+    """The interactive window: ``new_run(cfg)`` makes the run (a :class:`CollisionRun` or
+    anything with ``sim``, ``outcome`` and ``run(after=...)``), drawn at each analysis instant;
+    it stays on screen after the run ends until closed. Returns the number of frames drawn."""
+    window = ti.ui.Window(f"taichi-drops: {name}", res, vsync=True, show_window=show_window)
+    live = LiveWindow(window, cfg, name, res, shots, max_frames)
+    while live.open:
+        job = new_run(live.cfg)
+        live.restart, live.view = None, None
+
+        def frame(sim, job=job) -> None:
+            live.outcome = job.outcome.outcome if job.outcome else ""
+            live(sim)
+
+        job.run(after=[Callback(frame, every=live.cfg.analysis_interval, at_end=True,
+                                name="live")])
+        while live.open and live.restart is None:  # the run has ended: keep showing it
+            live.frame(job.sim)
+        if live.restart is not None:
+            live.cfg = live.restart
     window.destroy()
-    return frames
+    return live.frames

@@ -1,51 +1,49 @@
-"""The run loop: outer steps to an end time, diagnostics on a schedule, callbacks, progress.
+"""The run loop: the clock, outer steps to an end time, adaptation and callbacks on schedules.
 
-The physics lives in :mod:`taichi_drops.solver`; this module adds the clock and the schedule.
+:meth:`Simulation.run` is the only loop of the package. It owns the clock: each outer step it
+lets the solver measure the state (:meth:`Solver.prepare`), takes the stable step it allows
+(:meth:`Solver.stable_dt`), cut to land on the next grid point of a scheduled callback or the
+end time, runs the solver's acoustic sub-steps, and adapts the resolution on its own step
+schedule. Everything else a run does (diagnostics, outcome analysis, snapshots, checkpoints,
+progress, signals, a live window) is a :class:`~taichi_drops.schedule.Callback`. The physics
+lives in :mod:`taichi_drops.solver`.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
 
-from . import initial
+from . import initial, timestep
 from .analysis.fragments import Fragment, FragmentLabeler
 from .asr import Adapter
 from .config import Config
+from .diagnostics import Totals
+from .schedule import EPS, Callback, horizon
 from .solver import Solver
 from .state import ParticleState
+
+CLOCK = ("t", "step", "acoustic_steps", "particle_steps", "wall", "wall_steps")
 
 
 class BlowUp(RuntimeError):
     """The state became unphysical (NaN, runaway speed)."""
 
 
-@dataclass
-class Diagnostics:
-    """Time series recorded every ``interval`` time units (one row per record)."""
-
-    interval: float
-    rows: list[dict[str, float]] = field(default_factory=list)
-
-    def column(self, key: str) -> np.ndarray:
-        return np.array([r[key] for r in self.rows])
-
-
 class Simulation:
-    """One run of a configuration: particles, solver, clock and diagnostics."""
+    """One run of a configuration: particles, solver and clock."""
 
     u_blowup = 50.0  # speed bound [U]; far above any physical speed in these runs
     # |rho/rho0 - 1| bounds: the liquid stays within ~1e-2 (Mach 0.1); the gas, 800 times
     # lighter at the same sound speed, is squeezed far more in the film between the drops
     rho_dev_bound: ClassVar[dict[str, float]] = dict(liquid=0.3, gas=10.0)
 
-    def __init__(self, cfg: Config, diag_interval: float = 0.05,
-                 capacity_factor: float | None = None, relax_iterations: int = 60,
+    def __init__(self, cfg: Config, capacity_factor: float | None = None,
+                 relax_iterations: int = 60,
                  restore: tuple[dict[str, np.ndarray], dict] | None = None):
         """A new run of ``cfg``, or with ``restore = (pool, meta)`` (see :meth:`checkpoint`)
         the continuation of one, bit for bit."""
@@ -59,84 +57,123 @@ class Simulation:
             cap = max(cap, int(restore[1]["capacity"]))
         self.state = ParticleState(cap)
         self.state.load(arrays)
-        self.solver = Solver(cfg, self.state)
-        self.adapter: Adapter | None = None
+        self._build()
         self.asr_totals = dict(calls=0, split=0, merge=0, grown=0, wall_s=0.0)
         self.asr_audit: list[list[float]] | None = None  # set to [] to audit every ASR call
-        if cfg.asr:
-            self.adapter = Adapter(cfg, self.state, self.solver.grid)
-            if restore is None:
-                self.adapter.relax(relax_iterations)
+        if self.adapter is not None and restore is None:
+            self.adapter.relax(relax_iterations)
         self.t = 0.0
         self.step = 0  # outer steps
         self.acoustic_steps = 0
         self.particle_steps = 0  # sum over acoustic steps of the particle count
-        self.last: dict[str, float] = {}
-        self.diag = Diagnostics(diag_interval)
-        self._next_diag = 0.0
-        self.wall = 0.0
+        self.wall = 0.0  # wall time inside run() [s]
+        self.wall_steps = 0.0  # of which in outer steps and adaptation
+        self.last: dict[str, float] = {}  # the last outer step's facts (dt, limits, stats)
+        self.stop_reason = ""
+        self._running_since: float | None = None
+        self._last_asr_step = -1
+        self._pending: dict = {}  # callback states of a checkpoint, for the next run()
         if restore is not None:
             meta = restore[1]
             self.state.next_pid[None] = int(meta["next_pid"])
-            for k in ("t", "step", "acoustic_steps", "particle_steps", "wall"):
-                setattr(self, k, type(getattr(self, k))(meta[k]))
-            self._next_diag = float(meta["next_diag"])
-            self.diag.rows = list(meta["diag_rows"])
+            for k in CLOCK:
+                setattr(self, k, type(getattr(self, k))(meta["clock"][k]))
+            self._last_asr_step = int(meta["clock"]["last_asr_step"])
             self.asr_totals = dict(meta["asr_totals"])
             self.last = dict(meta["last"])
+            self._pending = dict(meta["callbacks"])
 
-    def checkpoint(self) -> tuple[dict[str, np.ndarray], dict]:
-        """The whole pool (every record field of the live particles) and the clocks."""
-        meta = dict(t=self.t, step=self.step, acoustic_steps=self.acoustic_steps,
-                    particle_steps=self.particle_steps, wall=self.wall,
-                    next_diag=self._next_diag, diag_rows=self.diag.rows,
-                    asr_totals=self.asr_totals, last=self.last, capacity=self.state.capacity,
-                    next_pid=int(self.state.next_pid[None]))
+    def _build(self) -> None:
+        """Solver, totals and adapter for the current pool."""
+        self.solver = Solver(self.cfg, self.state)
+        self.totals = Totals(self.state)
+        self.adapter = Adapter(self.cfg, self.state, self.solver.grid) if self.cfg.asr else None
+
+    def checkpoint(self, callbacks: Sequence[Callback] = ()) -> tuple[dict[str, np.ndarray],
+                                                                     dict]:
+        """The whole pool (every record field of the live particles), the clock and the state of
+        each callback: what :meth:`__init__` needs to continue the run bit for bit."""
+        clock = {k: getattr(self, k) for k in CLOCK}
+        if self._running_since is not None:  # taken inside run(): count its time so far
+            clock["wall"] += time.perf_counter() - self._running_since
+        clock["last_asr_step"] = self._last_asr_step
+        states = dict(self._pending)
+        states.update({c.name: c.state_dict() for c in callbacks})
+        meta = dict(clock=clock, asr_totals=self.asr_totals, last=self.last,
+                    capacity=self.state.capacity, next_pid=int(self.state.next_pid[None]),
+                    callbacks=states)
         return self.snapshot(), meta
 
     @property
     def n(self) -> int:
         return self.state.n
 
-    def record(self) -> dict[str, float]:
-        row = dict(t=self.t, step=self.step, n=self.n, **self.solver.totals_dict())
-        row.update({k: self.last[k] for k in ("Dt", "dt", "u_max") if k in self.last})
-        self.diag.rows.append(row)
-        return row
+    def adopt(self, callbacks: Sequence[Callback]) -> None:
+        """Give callbacks restored from a checkpoint (matched by name) their saved state."""
+        for c in callbacks:
+            if c.name in self._pending:
+                c.load_state_dict(self._pending.pop(c.name))
 
-    def advance(self, t_end: float, callback: Callable[[Simulation], None] | None = None,
-                max_steps: int | None = None) -> None:
-        """Run outer steps until ``t_end`` (or ``max_steps`` outer steps)."""
-        start = time.perf_counter()
+    def stop(self, reason: str) -> None:
+        """Ask :meth:`run` to stop at the next step boundary (from a callback)."""
+        self.stop_reason = reason
+
+    def run(self, t_end: float, callbacks: Sequence[Callback] = (),
+            max_steps: int | None = None) -> str:
+        """Outer steps until ``t_end``, ``max_steps`` outer steps, or a callback's
+        :meth:`stop`; returns why it stopped. At each step boundary the due callbacks run in
+        list order; a callback restored from a checkpoint (matched by name) picks up its
+        schedule. Raises :class:`BlowUp` on an unphysical state."""
+        self.adopt(callbacks)
+        self.stop_reason = ""
+        start = self.step
+        self._running_since = time.perf_counter()
         try:
-            self._advance(t_end, callback, max_steps)
+            while True:
+                for c in callbacks:
+                    if c.due(self.t, self.step):
+                        c(self)
+                if self.stop_reason:
+                    break
+                if self.t >= t_end - EPS:
+                    for c in callbacks:
+                        if c.at_end and c.last_t < self.t:
+                            c(self)
+                    self.stop_reason = self.stop_reason or "t_end reached"
+                    break
+                if max_steps is not None and self.step - start >= max_steps:
+                    self.stop_reason = f"max_steps ({max_steps}) reached"
+                    break
+                self._outer_step(horizon(list(callbacks), t_end) - self.t)
         finally:
-            self.wall += time.perf_counter() - start
+            self.wall += time.perf_counter() - self._running_since
+            self._running_since = None
+        return self.stop_reason
 
-    def _advance(self, t_end: float, callback, max_steps: int | None) -> None:
-        steps = 0
-        while self.t < t_end - 1e-12 and (max_steps is None or steps < max_steps):
-            if self.t >= self._next_diag - 1e-12:
-                self.record()
-                self._next_diag += self.diag.interval
-            if self.adapter is not None and self.step % self.cfg.asr_interval == 0:
-                self.adapt()
-            info = self.solver.outer_step(min(t_end, self._next_diag) - self.t)
-            self.t += info["Dt"]
-            self.step += 1
-            steps += 1
-            self.acoustic_steps += info["n_acoustic"]
-            self.particle_steps += info["n_acoustic"] * self.n
-            self.last = info
-            self._check(info)
-            if callback is not None:
-                callback(self)
-        if self.t >= t_end - 1e-12 and (not self.diag.rows or self.diag.rows[-1]["t"] < self.t):
-            self.record()
+    def _outer_step(self, Dt_max: float) -> None:
+        """Adapt on schedule, then one outer step of at most ``Dt_max``."""
+        t0 = time.perf_counter()
+        if self.adapter is not None and self.step % self.cfg.asr_interval == 0 \
+                and self.step != self._last_asr_step:
+            self._last_asr_step = self.step
+            self.adapt()
+        stats = self.solver.prepare()
+        self._check(stats)
+        Dt, dt, lim = self.solver.stable_dt(stats)
+        Dt = min(Dt, Dt_max)
+        n = max(1, math.ceil(Dt / dt - 1e-9))
+        dt = Dt / n
+        self.solver.advance(dt, n)
+        self.t += Dt
+        self.step += 1
+        self.acoustic_steps += n
+        self.particle_steps += n * self.n
+        self.last = dict(Dt=Dt, dt=dt, n_acoustic=n, **timestep.binding(lim), **stats)
+        self.wall_steps += time.perf_counter() - t0
 
     def _check(self, info: dict[str, float]) -> None:
-        """Stop at once on an unphysical state: the message names time, step, quantity and
-        particle count."""
+        """Stop before the step on an unphysical state: the message names time, step, quantity
+        and particle count."""
         where = f"at t = {self.t:.4g} (step {self.step}) with {self.n} particles"
         if info.get("nonfinite"):
             raise BlowUp(f"blow-up {where}: {info['nonfinite']} particle(s) with a non-finite "
@@ -195,11 +232,9 @@ class Simulation:
 
     def grow(self, capacity: int) -> None:
         """Re-allocate the pool with room for ``capacity`` records, keeping every particle;
-        the solver and adapter are rebuilt for the new fields."""
+        the solver, totals and adapter are rebuilt for the new fields."""
         self.state = self.state.grown(capacity)
-        self.solver = Solver(self.cfg, self.state)
-        if self.adapter is not None:
-            self.adapter = Adapter(self.cfg, self.state, self.solver.grid)
+        self._build()
         self.asr_totals["grown"] += 1
 
     def snapshot(self, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
@@ -207,4 +242,5 @@ class Simulation:
 
     @property
     def particle_steps_per_s(self) -> float:
-        return self.particle_steps / self.wall if self.wall > 0 else 0.0
+        """Particle-steps per second of the outer steps (adaptation included, callbacks not)."""
+        return self.particle_steps / self.wall_steps if self.wall_steps > 0 else 0.0

@@ -10,8 +10,6 @@ Physics only: no files, windows or clocks.
 """
 
 
-import math
-
 import taichi as ti
 
 from . import timestep
@@ -78,7 +76,6 @@ class Solver:
         self.net_fix = self.st_on and cfg.csf_net_force == "remove"
         self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
         self.stats = [ti.field(float, ()) for _ in range(8)]
-        self.totals = ti.field(float, 8)
 
     # ------------------------------------------------------------------------------------
     # small helpers
@@ -420,48 +417,22 @@ class Solver:
         return dict(u_max=s[0], a_max=s[1], f_max=s[2], h_min=s[3], nu_max=s[4],
                     rho_dev_liquid=s[5], rho_dev_gas=s[6], nonfinite=int(s[7]))
 
-    @ti.kernel
-    def _reduce_totals(self):
-        P = ti.static(self.state.P)
-        for k in range(8):
-            self.totals[k] = 0.0
-        for i in range(self.state.n_active[None]):
-            mom = P[i].m * P[i].u
-            self.totals[0] += mom[0]
-            self.totals[1] += mom[1]
-            self.totals[2] += 0.5 * P[i].m * P[i].u.norm_sqr()
-            if P[i].phase == LIQUID:
-                self.totals[3] += P[i].m
-                self.totals[5] += P[i].m / P[i].rho
-                self.totals[6] += P[i].m * P[i].u.norm_sqr() * 0.5
-            else:
-                self.totals[4] += P[i].m
-            self.totals[7] += P[i].gmag * P[i].m / P[i].rho
-
-    def totals_dict(self) -> dict[str, float]:
-        """Momentum, kinetic energy (all, liquid), mass per phase, liquid area, interface len.."""
-        self._reduce_totals()
-        t = self.totals.to_numpy()
-        return dict(px=float(t[0]), py=float(t[1]), ke=float(t[2]), ke_liquid=float(t[6]),
-                    mass_liquid=float(t[3]), mass_gas=float(t[4]), area_liquid=float(t[5]),
-                    interface_length=float(t[7]))
-
     # ------------------------------------------------------------------------------------
-    def outer_step(self, Dt_max: float) -> dict[str, float]:
-        """Advance by one outer step of at most ``Dt_max``; return its timing facts."""
+    def prepare(self) -> dict[str, float]:
+        """The outer level of a step: neighbour grid, density, outer forces (viscosity, surface
+        tension), then the step statistics that set the time step."""
         self.grid.rebuild()
         self.density_reinit(self.reinit)
         self.update_outer_forces()
-        stats = self.step_stats()
-        if stats["nonfinite"]:  # no step; the caller reports the blow-up
-            return dict(Dt=0.0, dt=0.0, n_acoustic=0, binding_outer="", binding_acoustic="",
-                        **stats)
-        Dt, dt, lim = timestep.limits(self.cfg, self.sigma, self.c, stats)
-        Dt = min(Dt, Dt_max)
-        n = max(1, math.ceil(Dt / dt - 1e-9))
-        dt = Dt / n
+        return self.step_stats()
+
+    def stable_dt(self, stats: dict[str, float]) -> tuple[float, float, dict[str, float]]:
+        """Outer Dt and acoustic dt allowed by the state :meth:`prepare` measured, with every
+        limit by name (:func:`timestep.limits`)."""
+        return timestep.limits(self.cfg, self.sigma, self.c, stats)
+
+    def advance(self, dt: float, n: int) -> None:
+        """The acoustic level: ``n`` acoustic steps of ``dt`` after :meth:`prepare`."""
         for k in range(n):
             # 4. the position shift rides on the last acoustic step's density-rate pass
             self.acoustic_step(dt, self.shift_c if k == n - 1 else 0.0)
-        return dict(Dt=Dt, dt=dt, n_acoustic=n, **timestep.binding(lim), **stats)
-

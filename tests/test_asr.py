@@ -67,7 +67,7 @@ def test_neighbour_sets_complete_with_variable_h():
     sim = Simulation(cfg)
     L = np.array(lattice_box(cfg))
     for t in (0.2, 0.45):
-        sim.advance(t)
+        sim.run(t)
         sim.solver.grid.rebuild()
         c = _Counter(sim.state, sim.solver.grid)
         c.count()

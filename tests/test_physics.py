@@ -49,8 +49,8 @@ def test_translating_drop_keeps_its_area():
 def test_collision_short_stable_conservative():
     # the geometry (box 8 x 5), shortened to t = 2; in a 5 x 3 box the debris at t = 2
     # is 1.27 % with the V_j CSF weight (8 particles): debris near 1 % is a few particles
-    sim, history, error = collision.simulate(resolution=20, t_end=2.0, box=(8.0, 5.0))
+    sim, history, diag, error = collision.simulate(resolution=20, t_end=2.0, box=(8.0, 5.0))
     assert not error and sim.t == pytest.approx(2.0)
     assert history[-1]["debris_fraction"] < 0.01, history
-    for r in collision.conservation_results(sim):
+    for r in collision.conservation_results(sim, diag):
         assert r.passed, (r.quantity, r.measured, r.tolerance)

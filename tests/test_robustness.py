@@ -161,13 +161,13 @@ def test_a_damaged_snapshot_is_left_out_and_named(tmp_path):
 def test_a_nan_is_a_blow_up_with_a_named_cause(field):
     cfg = config.make(case="drop", resolution=10, box=(3.0, 3.0))
     sim = Simulation(cfg)
-    sim.advance(1e-3)
+    sim.run(1e-3)
     rec = sim.state.P.to_numpy()
     i = int(np.flatnonzero(rec["phase"][:sim.n] == 1)[0])  # a liquid particle (the gas's
     rec[field][i] = np.nan  # density is re-initialised from its neighbours every step)
     sim.state.P.from_numpy(rec)
     with pytest.raises(BlowUp, match="non-finite"):
-        sim.advance(2e-2)
+        sim.run(2e-2)
 
 
 def test_resume_takes_over_a_single_file_run_of_the_old_layout(tmp_path):

@@ -73,6 +73,30 @@ def test_resume_matches_the_uninterrupted_run(tmp_path):
                                rtol=0, atol=1e-12)
 
 
+OLD = Path(__file__).parent / "data" / "checkpoint-v0"
+
+
+def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
+    """tests/data/checkpoint-v0: a run stopped at t = 0.2 by the code of 2026-12-16 (clock and
+    outcome tracker as flat keys). Resumed to 0.25 it ends bit for bit where a fresh run of the
+    same config ends (the time grids of both codes agree to t = 0.25)."""
+    a, b = tmp_path / "a", shutil.copytree(OLD, tmp_path / "b")
+    cfg = json.loads((OLD / "config.json").read_text())
+    p = _cli("resume", str(b), "--t-end", "0.25", "--quiet", "--threads", "1")
+    assert p.returncode == 0, p.stderr
+    p = _cli("--preset", "stretching", "--resolution", str(cfg["resolution"]), "--set",
+             "box=3.5,2", "--set", "gap=0.5", "--set", "checkpoint_interval=0.1", "--t-end",
+             "0.25", "--quiet", "--threads", "1", "--out", str(a))
+    assert p.returncode == 0, p.stderr
+    ra, rb = io.open_run(a), io.open_run(b)
+    assert list(ra.times) == list(rb.times)
+    for k in ("x", "u", "rho"):
+        assert np.array_equal(ra.snapshot(len(ra) - 1)[k], rb.snapshot(len(rb) - 1)[k]), k
+    sa = json.loads((a / "summary.json").read_text())
+    sb = json.loads((b / "summary.json").read_text())
+    assert sa["outer_steps"] == sb["outer_steps"] and sa["outcome"] == sb["outcome"]
+
+
 def _start(out: Path):
     return subprocess.Popen([sys.executable, "-m", "taichi_drops", *SMALL, "--t-end", "50",
                              "--set", "stop_when_settled=false", "--output-interval", "0.05",
@@ -102,7 +126,7 @@ def test_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig, status
     s = json.loads((out / "summary.json").read_text())
     assert s["stop_reason"].startswith("interrupted")
     _, meta = io.read_checkpoint(out / "checkpoint.h5")
-    assert meta["t"] == pytest.approx(s["t"])
+    assert meta["clock"]["t"] == pytest.approx(s["t"])
     p = _cli("resume", str(out), "--t-end", f"{s['t'] + 0.1:.6f}", "--quiet", "--threads", "1")
     assert p.returncode == 0, p.stderr
 
@@ -138,16 +162,16 @@ def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
     for k in range(len(run)):
         assert len(run.snapshot(k)["x"]) > 0
     _, meta = io.read_checkpoint(out / "checkpoint.h5")
-    p = _cli("resume", str(out), "--t-end", f"{meta['t'] + 0.1:.6f}", "--quiet", "--threads",
-             "1")
+    p = _cli("resume", str(out), "--t-end", f"{meta['clock']['t'] + 0.1:.6f}", "--quiet",
+             "--threads", "1")
     assert p.returncode == 0, p.stderr
     run = io.open_run(out)
-    assert run.times[-1] == pytest.approx(meta["t"] + 0.1, abs=1e-6)
+    assert run.times[-1] == pytest.approx(meta["clock"]["t"] + 0.1, abs=1e-6)
     assert np.all(np.diff(run.times) > 0)  # snapshots after the checkpoint were replaced
     # a checkpoint taken mid-run carries the wall time so far; the summary adds the resume's
-    assert meta["collision"]["wall"] > 0.0
+    assert meta["clock"]["wall"] > 0.0
     s = json.loads((out / "summary.json").read_text())
-    assert s["wall_s"] > meta["collision"]["wall"]
+    assert s["wall_s"] > meta["clock"]["wall"]
 
 
 def test_blow_up_stops_names_the_quantity_and_keeps_the_checkpoint(tmp_path, monkeypatch,
@@ -163,7 +187,7 @@ def test_blow_up_stops_names_the_quantity_and_keeps_the_checkpoint(tmp_path, mon
     s = json.loads((out / "summary.json").read_text())
     assert s["stop_reason"] == "blow-up" and s["outcome"] == "unsettled"
     _, meta = io.read_checkpoint(out / "checkpoint.h5")
-    assert meta["t"] < s["t"]  # the last good state, not the blown-up one
+    assert meta["clock"]["t"] < s["t"]  # the last good state, not the blown-up one
 
 
 def test_failed_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):

@@ -28,7 +28,7 @@ With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A -
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -143,6 +143,27 @@ class OutcomeTracker:
         self.last: Outcome | None = None
         self.deformation = float("nan")
         self.t_breakup: float | None = None
+        self._t = 0.0
+
+    STATE = ("m_small", "sigma", "e_avail", "l_circle", "settle_time", "relax", "touched",
+             "topology", "since", "deformation", "t_breakup", "_t")
+
+    def state_dict(self) -> dict:
+        """Everything that follows the run, for a checkpoint (JSON-able)."""
+        d = {k: getattr(self, k) for k in self.STATE}
+        d["box"] = [float(v) for v in self.box]
+        d["last"] = asdict(self.last) if self.last is not None else None
+        return d
+
+    @classmethod
+    def from_state(cls, d: dict) -> OutcomeTracker:
+        tr = cls(d["m_small"], d["sigma"], d["e_avail"], d["l_circle"], tuple(d["box"]),
+                 d["settle_time"], d["relax"])
+        for k in cls.STATE:
+            setattr(tr, k, d[k])
+        tr.topology = tuple(tr.topology) if tr.topology is not None else None
+        tr.last = Outcome(**d["last"]) if d["last"] else None
+        return tr
 
     def update(self, t: float, frags: list[Fragment], interface_length: float) -> Outcome:
         self.touched |= any(min(f.composition.get(1, 0.0), f.composition.get(2, 0.0)) > 0.01

@@ -30,9 +30,9 @@ def conservation(resolution: int = 20, t_end: float = 3.0, min_events: int = 100
                        asr_interval=overrides.pop("asr_interval", 2), **overrides)
     sim = Simulation(cfg)
     sim.asr_audit = []
-    m0 = sim.solver.totals_dict()
-    sim.advance(t_end)
-    m1 = sim.solver.totals_dict()
+    m0 = sim.totals()
+    sim.run(t_end)
+    m1 = sim.totals()
     audit = np.array(sim.asr_audit)  # before: m_l, m_g, Px, Py, sum m|u|, n; after: m_l .. Py
     events = sim.asr_totals["split"] + sim.asr_totals["merge"]
     err_l = abs(m1["mass_liquid"] - m0["mass_liquid"]) / m0["mass_liquid"]
@@ -69,7 +69,7 @@ def bands(resolution: int = 20, t_end: float = 1.0,
     eq. 19's reference mass inside the split/merge window [gamma_m, gamma_s]."""
     cfg = _translating(resolution, overrides.pop("box", (4.0, 3.0)), **overrides)
     sim = Simulation(cfg)
-    sim.advance(t_end)
+    sim.run(t_end)
     s = sim.snapshot(("x", "m", "mr", "rho0", "phase"))
     L = np.array(lattice_box(cfg))
     gas, liq = s["phase"] == GAS, s["phase"] == LIQUID
@@ -126,7 +126,7 @@ def count(resolution: int = 40, t_end: float = 0.05, **overrides) -> list[Result
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
     n0 = sim.n
-    sim.advance(t_end)
+    sim.run(t_end)
     Lx, Ly = lattice_box(cfg)
     uniform = round(Lx * resolution) * round(Ly * resolution)
     s = sim.snapshot(("phase",))
@@ -178,7 +178,7 @@ def static(resolution: int = 20, t_end: float = 2.0, **overrides) -> list[Result
                       box=overrides.pop("box", (3.0, 3.0)), resolution=resolution, asr=True,
                       **overrides)
     sim = Simulation(cfg)
-    sim.advance(t_end)
+    sim.run(t_end)
     s = sim.snapshot(("x", "rho", "rho0", "phase", "h", "m", "u"))
     L = np.array(lattice_box(cfg))
     gas = s["phase"] == GAS

@@ -14,6 +14,8 @@ import math
 import numpy as np
 
 from .. import config
+from ..diagnostics import Diagnostics
+from ..schedule import Callback
 from ..simulation import BlowUp, Simulation
 from . import Result, check
 
@@ -22,27 +24,34 @@ DEBRIS = 5  # fragments with fewer particles are debris
 
 def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float = 30.0,
              sample: float = 0.5, **overrides):
+    """The run with two callbacks: the diagnostics every 0.05 and the fragment history every
+    ``sample``; returns the simulation, the history, the diagnostics and the blow-up (or "")."""
     cfg = config.make(case="collision", we=we, x=0.0, resolution=resolution, box=box,
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
     history, error = [], ""
-    m_liq0 = sim.solver.totals_dict()["mass_liquid"]
-    for ts in np.arange(sample, t_end + 1e-9, sample):
-        try:
-            sim.advance(ts)
-        except BlowUp as e:
-            error = str(e)
-            break
-        fr = sim.fragments()
+    m_liq0 = sim.totals()["mass_liquid"]
+
+    def fragments(s: Simulation) -> None:
+        if s.t < sample - 1e-9:
+            return
+        fr = s.fragments()
         debris = sum(f.mass for f in fr if f.n < DEBRIS)
         big = [f for f in fr if f.n >= DEBRIS]
-        history.append(dict(t=round(sim.t, 4), fragments=len(big), debris_fraction=debris / m_liq0,
+        history.append(dict(t=round(s.t, 4), fragments=len(big), debris_fraction=debris / m_liq0,
                             sizes=[f.n for f in big][:6]))
-    return sim, history, error
+
+    diag = Diagnostics()
+    try:
+        sim.run(t_end, [Callback(diag, every=0.05, at_end=True),
+                        Callback(fragments, every=sample)])
+    except BlowUp as e:
+        error = str(e)
+    return sim, history, diag, error
 
 
 def run(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), **overrides) -> list[Result]:
-    sim, history, error = simulate(resolution, t_end, box, **overrides)
+    sim, history, diag, error = simulate(resolution, t_end, box, **overrides)
     reached = sim.t >= t_end - 1e-9 and not error
     last = history[-1] if history else dict(debris_fraction=math.nan)
     extra = dict(history=history, n=sim.n, wall=sim.wall, error=error,
@@ -52,12 +61,11 @@ def run(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), **overrides) -
               reached, sim.t, note=error, **extra),
         Result("collision", "debris fraction (fragments < 5 particles) of the liquid mass",
                last["debris_fraction"], 0.0, 0.01, extra=dict(history=history)),
-        *conservation_results(sim),
+        *conservation_results(sim, diag),
     ]
 
 
-def conservation_results(sim: Simulation) -> list[Result]:
-    d = sim.diag
+def conservation_results(sim: Simulation, d: Diagnostics) -> list[Result]:
     mom = np.hypot(d.column("px") - d.column("px")[0], d.column("py") - d.column("py")[0])
     p_drop = math.pi * 0.25 * 0.5  # m_d U/2 with m_d = rho_L pi D^2/4, U = 1
     ml, mg = d.column("mass_liquid"), d.column("mass_gas")
@@ -75,5 +83,5 @@ def conservation_results(sim: Simulation) -> list[Result]:
 
 def run_conservation(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0),
                      **overrides) -> list[Result]:
-    sim, _, _ = simulate(resolution, t_end, box, **overrides)
-    return conservation_results(sim)
+    sim, _, diag, _ = simulate(resolution, t_end, box, **overrides)
+    return conservation_results(sim, diag)

@@ -38,11 +38,11 @@ def measure(sigma: float, resolution: int, t_end: float = 6.0, t_avg: float = 2.
     sim = Simulation(cfg)
     box = lattice_box(cfg)
     for ts in np.arange(sample, min(damp_until, t_avg) + 1e-9, sample):
-        sim.advance(ts)
+        sim.run(ts)
         sim.state.scale_velocity(0.5)  # damped start: see the module docstring
     jumps, umax, urms = [], [], []
     for ts in np.arange(t_avg, t_end + 1e-9, sample):
-        sim.advance(ts)
+        sim.run(ts)
         s = sim.snapshot(("x", "p", "phase", "m", "u"))
         jumps.append(pressure_jump(s, box, R, cfg.h))
         ul = np.linalg.norm(s["u"][s["phase"] == LIQUID], axis=1)

@@ -36,7 +36,7 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
     ts = np.arange(0.0, t_end + 1e-9, sample)
     a = []
     for t in ts:
-        sim.advance(t)
+        sim.run(t)
         a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
     return ts, np.array(a), sim
 

@@ -79,7 +79,7 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     ts, half, rim_x, t_rupture = [], [], [], None
     for t in np.arange(0.0, t_end + 1e-9, sample):
         if t > 0:
-            sim.advance(t * tau)
+            sim.run(t * tau)
         frags = sim.fragments()  # sets every record's fragment label
         s = sim.snapshot(("x", "phase", "label"))
         liq = s["phase"] == LIQUID

@@ -31,7 +31,7 @@ def run(resolution: int = 20, t_end: float = 5.0, we: float = 10.0, **overrides)
     area_exact = np.pi * 0.25
     spike = 0.0
     for ts in np.arange(0.25, t_end + 1e-9, 0.25):
-        sim.advance(ts)
+        sim.run(ts)
         spike = max(spike, gas_pressure_spike(sim.snapshot(("x", "p", "phase")), box, 3 * cfg.h))
     a1, nfrag = main_area(sim)
     s = sim.snapshot(("u", "m", "phase"))

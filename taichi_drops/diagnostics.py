@@ -1,0 +1,68 @@
+"""Conserved and monitored totals of a particle pool, reduced on the device, and the one
+diagnostics series of a run (a callback of :meth:`Simulation.run`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import taichi as ti
+
+from .state import LIQUID, ParticleState
+
+KEYS = ("px", "py", "ke", "mass_liquid", "mass_gas", "area_liquid", "ke_liquid",
+        "interface_length")
+
+
+@ti.data_oriented
+class Totals:
+    """Momentum, kinetic energy (all, liquid), mass per phase, liquid area and interface length
+    (sum of |grad c| V over the CSF colour gradient of the last outer step)."""
+
+    def __init__(self, state: ParticleState):
+        self.state = state
+        self.sums = ti.field(float, len(KEYS))
+
+    @ti.kernel
+    def _reduce(self):
+        P = ti.static(self.state.P)
+        for k in ti.static(range(len(KEYS))):
+            self.sums[k] = 0.0
+        for i in range(self.state.n_active[None]):
+            mom = P[i].m * P[i].u
+            self.sums[0] += mom[0]
+            self.sums[1] += mom[1]
+            self.sums[2] += 0.5 * P[i].m * P[i].u.norm_sqr()
+            if P[i].phase == LIQUID:
+                self.sums[3] += P[i].m
+                self.sums[5] += P[i].m / P[i].rho
+                self.sums[6] += P[i].m * P[i].u.norm_sqr() * 0.5
+            else:
+                self.sums[4] += P[i].m
+            self.sums[7] += P[i].gmag * P[i].m / P[i].rho
+
+    def __call__(self) -> dict[str, float]:
+        self._reduce()
+        return {k: float(v) for k, v in zip(KEYS, self.sums.to_numpy(), strict=True)}
+
+
+class Diagnostics:
+    """One row per call: time, step, particle count, the totals and the last step's Dt, dt and
+    max |u|. Use as ``Callback(Diagnostics(), every=...)``."""
+
+    name = "diagnostics"
+
+    def __init__(self) -> None:
+        self.rows: list[dict[str, float]] = []
+
+    def __call__(self, sim) -> None:
+        row = dict(t=sim.t, step=sim.step, n=sim.n, **sim.totals())
+        row.update({k: sim.last[k] for k in ("Dt", "dt", "u_max") if k in sim.last})
+        self.rows.append(row)
+
+    def column(self, key: str) -> np.ndarray:
+        return np.array([r[key] for r in self.rows])
+
+    def state_dict(self) -> dict:
+        return dict(rows=self.rows)
+
+    def load_state_dict(self, d: dict) -> None:
+        self.rows = list(d["rows"])
