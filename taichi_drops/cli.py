@@ -18,7 +18,10 @@ import argparse
 import os
 import sys
 
-from .config import ConfigError
+from .config import ConfigError, choices
+from .render import FIELDS, GAS_MODES
+from .runtime import ARCHS
+from .validation import CASES
 
 COMMANDS = ("run", "resume", "render", "sweep", "regime-map", "validate", "compare", "bench",
             "presets")
@@ -31,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _runtime_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("runtime")
-    g.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "auto"),
+    g.add_argument("--arch", default="cpu", choices=ARCHS,
                    help="Taichi backend (auto: a CUDA GPU if present, else the CPU); default cpu")
     g.add_argument("--fp", type=int, default=64, choices=(32, 64),
                    help="floating-point precision in bits; default 64")
@@ -63,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--delta", type=float, help="size ratio d_s/d_l, in (0, 1]")
     r.add_argument("--re", type=float, help="Reynolds number rho d_l u/mu_L, > 0 (default: "
                    "from the Ohnesorge number, 3.7e-3)")
-    r.add_argument("--quality", choices=("draft", "paper", "custom"), default=None,
+    r.add_argument("--quality", choices=choices("quality"), default=None,
                    help="draft (default: 20 per large diameter or 10 per small one, 10 D x 6 D, "
                    "uniform) or paper (D/40 in 30 D x 20 D, ASR); explicit options win")
     r.add_argument("--resolution", type=int, help="particles per large-drop diameter, >= 6")
@@ -97,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     rd = sub.add_parser("render", help="video (mp4, gif) or PNG strip of a run's snapshots")
     rd.add_argument("run", help="run.h5 or the run's folder")
     rd.add_argument("--field", default="velocity",
-                    help="velocity, pressure, phase or drop; comma-separated for side-by-side "
+                    help=f"{', '.join(FIELDS)}; comma-separated for side-by-side "
                     "panels (e.g. velocity,pressure); default velocity")
     rd.add_argument("-o", "--output", default=None,
                     help="output file: .mp4, .gif, or .png with --strip (default: next to the "
@@ -107,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="frame size WxH in pixels per panel row (default 960x540)")
     rd.add_argument("--clim", default=None, metavar="LO,HI",
                     help="colour limits in the field's units (default: from the whole run)")
-    rd.add_argument("--gas", default="faint", choices=("faint", "hide", "show"),
+    rd.add_argument("--gas", default="faint", choices=GAS_MODES,
                     help="how to draw the gas (default faint)")
     rd.add_argument("--strip", type=int, default=0, metavar="N",
                     help="one PNG of N evenly spaced frames in a row, 2-20")
@@ -119,7 +122,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--x", default="0,0.2,0.4,0.6,0.8",
                     help="impact parameters (list or start:stop:count), in [0, 1)")
     sw.add_argument("--delta", default="1", help="size ratios (list or range), in (0, 1]")
-    sw.add_argument("--quality", default="draft", choices=("draft", "paper", "custom"),
+    sw.add_argument("--quality", default="draft", choices=choices("quality"),
                     help="quality level of every case (default draft)")
     sw.add_argument("--preset", default="stretching",
                     help="base preset or TOML file whose other keys every case keeps")
@@ -132,7 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="local workers (default: cores / threads-per-case; 2 on a GPU)")
     sw.add_argument("--threads-per-case", type=int, default=1,
                     help="CPU threads of each case's Taichi process (default 1)")
-    sw.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan", "auto"),
+    sw.add_argument("--arch", default="cpu", choices=ARCHS,
                     help="Taichi backend of the cases (default cpu)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -142,9 +145,9 @@ def build_parser() -> argparse.ArgumentParser:
     rm.add_argument("dir", help="the sweep folder")
 
     v = sub.add_parser("validate", help="run a validation case against its analytic value")
-    v.add_argument("case", help="kernel, laplace, oscillation, translation, conservation, "
-                   "collision, taylor-culick, asr-conservation, asr-bands, asr-count, "
-                   "asr-static, asr-physics or all")
+    v.add_argument("case", choices=(*CASES, "all"), metavar="CASE",
+                   help="; ".join(f"{k}: {c.about}" for k, c in CASES.items()) +
+                   "; all: every case (conservation comes with collision)")
     v.add_argument("--across", type=int, help="taylor-culick: particles across the sheet, an "
                    "even number >= 2 (default: 2, 4, 8 and 16)")
     v.add_argument("--sigma", type=float, help="laplace/oscillation: surface tension (units "

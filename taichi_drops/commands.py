@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import inspect
 import itertools
 import json
 import math
@@ -174,15 +173,7 @@ def sweep(args: argparse.Namespace) -> int:
     if args.t_end is not None and not (0 < args.t_end < math.inf):
         raise ConfigError(f"t-end: must be a finite number > 0, got {args.t_end}")
     if args.scheduler:
-        from distributed.comm import parse_address
-        from distributed.comm.addressing import parse_host_port
-
-        try:
-            parse_host_port(parse_address(args.scheduler)[1])
-        except (ValueError, TypeError) as e:
-            raise ConfigError(f"scheduler: {config_mod.short(args.scheduler)} is not an address "
-                              f"({config_mod.short(str(e), 80)}); expected one like "
-                              "tcp://host:8786") from None
+        sw.check_address(args.scheduler)
     cores = os.cpu_count() or 1
     if not 1 <= args.threads_per_case <= cores:
         raise ConfigError(f"threads-per-case: must be in [1, {cores}] on this machine, got "
@@ -208,7 +199,10 @@ def sweep(args: argparse.Namespace) -> int:
           f"{len(todo)} to run" + (f" ({stale} with results of other settings, run again)"
                                    if stale else ""), file=sys.stderr)
     if todo:
-        stopped = _run_sweep(args, todo, os.cpu_count() or 1)
+        workers = args.workers or max(1, (os.cpu_count() or 1) // args.threads_per_case)
+        if args.arch in ("cuda", "auto") and args.workers is None:
+            workers = min(workers, 2)  # cases share one GPU: two at a time keep it busy
+        stopped = sw.run_cases(todo, args.scheduler, workers, args.quiet)
         if stopped:
             from .driver import SIGNAL_STATUS
 
@@ -217,73 +211,6 @@ def sweep(args: argparse.Namespace) -> int:
             return SIGNAL_STATUS.get(stopped, 143)
     rows = [r for r in sw.load_rows(root) if r["name"] in {Path(s["dir"]).name for s in specs}]
     return _finish_sweep(root, rows)
-
-
-def _run_sweep(args: argparse.Namespace, todo: list[dict], cores: int) -> int:
-    from dask.distributed import Client, LocalCluster, as_completed
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
-    from . import sweep as sw
-
-    if args.scheduler:
-        try:
-            client, cluster = Client(args.scheduler, timeout="10s"), None
-        except (OSError, ValueError, TypeError) as e:  # TimeoutError is an OSError
-            raise ConfigError(f"scheduler: cannot reach {config_mod.short(args.scheduler)} "
-                              f"({type(e).__name__}: {config_mod.short(str(e), 80)}); expected"
-                              " an address like tcp://host:8786") from None
-    else:
-        workers = args.workers or max(1, cores // args.threads_per_case)
-        if args.arch in ("cuda", "auto") and args.workers is None:
-            workers = min(workers, 2)  # cases share one GPU: two at a time keep it busy
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    failed = 0
-    got: list[int] = []
-
-    stop = Path(todo[0]["dir"]).parent.parent / sw.STOP
-    stop.unlink(missing_ok=True)
-
-    def on_signal(signum, frame):  # stop the cases too, then wait for their checkpoints
-        got.append(signum)
-        stop.touch()  # cases not yet started return at once
-        sw.stop_cases(todo)
-
-    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM,
-                                                   signal.SIGHUP)}
-    cols = (TextColumn("cases {task.completed}/{task.total}"), BarColumn(),
-            TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn())
-    try:
-        futures = client.map(sw.run_case, todo, pure=False)
-        with Progress(*cols, disable=args.quiet) as prog:
-            task = prog.add_task("sweep", total=len(todo), info="")
-            for k, fut in enumerate(as_completed(futures), start=1):
-                if got:
-                    sw.stop_cases(todo)  # a case that started as the signal came
-                try:
-                    row = fut.result()
-                except Exception as e:  # a worker died: the case counts as failed
-                    row = dict(status="failed", name="?", error=str(e))
-                failed += row["status"] not in ("ok", "interrupted")
-                running = min(len(todo) - k, len(client.nthreads()))
-                prog.update(task, completed=k, info=f"{row['name']}: {row.get('outcome')} | "
-                            f"running {running}, failed {failed}")
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
-        for s, h in old.items():
-            signal.signal(s, h)
-        stop.unlink(missing_ok=True)
-    return got[0] if got else 0
 
 
 def _finish_sweep(root: Path, rows: list[dict]) -> int:
@@ -379,20 +306,11 @@ def _run_with_progress(job, max_steps: int | None, quiet: bool, check, files) ->
     if quiet:
         job.run([signals], [files], max_steps=max_steps)
         return
-    from rich.progress import (
-        BarColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
+    from .progress import bar
 
     sim, t_end = job.sim, job.cfg.t_end
-    cols = (TextColumn("t {task.completed:.3f}/{task.total:.2f} D/U"), BarColumn(),
-            TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TextColumn("ETA"),
-            TimeRemainingColumn())
     t0, s0 = time.perf_counter(), sim.particle_steps
-    with Progress(*cols, transient=False) as prog:
+    with bar("t {task.completed:.3f}/{task.total:.2f} D/U") as prog:
         task = prog.add_task("run", total=t_end, info="")
 
         def progress(s) -> None:
@@ -416,15 +334,14 @@ def _write_json(path: Path, data) -> None:  # validation and bench results
 
 # ---------------------------------------------------------------------------------------------
 def validate(args: argparse.Namespace) -> int:
-    from .validation import registry, save_json
+    from .validation import CASES, save_json
 
-    reg = registry()
     # "collision" reports the conservation rows of its own run, so "all" skips "conservation"
-    cases = [c for c in reg if c != "conservation"] if args.case == "all" else [args.case]
+    cases = [c for c in CASES if c != "conservation"] if args.case == "all" else [args.case]
     for c in cases:
-        if c not in reg:
+        if c not in CASES:
             raise ConfigError(f"case: unknown validation case {c!r}; choose one of "
-                              f"{', '.join(reg)} or all")
+                              f"{', '.join(CASES)} or all")
     over = _overrides(args)
     if over:
         config_mod.make(**over)  # validate the keys before any run
@@ -437,13 +354,9 @@ def validate(args: argparse.Namespace) -> int:
     _init(args)
     results = []
     for c in cases:
-        fn = reg[c]
-        params = inspect.signature(fn).parameters
-        kw = {k: getattr(args, k) for k in ("sigma", "resolution", "t_end", "across")
-              if getattr(args, k) is not None and k in params}
-        if any(p.kind == p.VAR_KEYWORD for p in params.values()):
-            kw.update(over)
-        results += fn(**kw)
+        case = CASES[c]
+        kw = {k: getattr(args, k) for k in case.options if getattr(args, k) is not None}
+        results += case.load()(**kw, **over)
     _print_table(results)
     save_json(results, path)
     print(f"results written to {path}")

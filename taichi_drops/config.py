@@ -370,6 +370,11 @@ def to_dict(cfg: Config) -> dict[str, Any]:
     return {f.name: getattr(cfg, f.name) for f in fields(cfg)}
 
 
+def choices(key: str) -> tuple:
+    """The values a config key with a fixed set accepts (the parser's choices come from here)."""
+    return next(f.metadata["choices"] for f in fields(Config) if f.name == key)
+
+
 def docs() -> list[tuple[str, Any, str]]:
     """(key, default, meaning) for every config key, for help texts and the README."""
     return [(f.name, f.default, f.metadata["doc"]) for f in fields(Config)]

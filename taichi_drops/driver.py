@@ -134,9 +134,9 @@ def upgrade_meta(meta: dict) -> dict:
         t = float(meta["t"])
         tracker = dict(m_small=math.pi * cfg.delta**2 / 4.0, sigma=cfg.sigma,
                        settle_time=cfg.settle_time, relax=cfg.settle_relax,
-                       t_breakup=tr.get("t_breakup"), last=c["outcome"],
+                       t_breakup=tr.get("t_breakup"), last=c["outcome"], t_last=tr["_t"],
                        **{k: tr[k] for k in ("touched", "topology", "since", "e_avail",
-                                             "l_circle", "deformation", "_t", "box")})
+                                             "l_circle", "deformation", "box")})
         last = dict(last_t=rows[-1]["t"], last_step=rows[-1]["step"]) if rows else \
             dict(last_t=-math.inf, last_step=-1)
         files = dict(last_out=math.floor(t / cfg.output_interval + 1e-9),

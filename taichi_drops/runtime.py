@@ -6,8 +6,6 @@ import ctypes.util
 import os
 from dataclasses import dataclass
 
-import taichi as ti
-
 ARCHS = ("cpu", "cuda", "vulkan", "auto")
 
 
@@ -40,6 +38,8 @@ def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime
             raise RuntimeError(f"Taichi already initialised as {_current}; cannot re-init "
                                f"as {want}")
         return _current
+    import taichi as ti  # here, not at the top: the CLI imports ARCHS before any input check
+
     if arch == "auto":
         # ti.gpu probes every GPU backend and can crash where none is installed; CUDA is the
         # GPU backend this code is written and tested for.

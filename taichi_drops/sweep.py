@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ConfigError
+from .config import ConfigError, short
 from .io import atomic_write_text
 
 STOPPED = (129, 130, 143, -signal.SIGTERM, -signal.SIGINT, -signal.SIGHUP)  # a case's exit
@@ -124,6 +124,75 @@ def stop_cases(specs: list[dict], sig: int = signal.SIGTERM) -> list[int]:
             except OSError:
                 pass
     return pids
+
+
+def check_address(address: str) -> None:
+    """A Dask scheduler address such as tcp://host:8786, or ConfigError."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    try:
+        parse_host_port(parse_address(address)[1])
+    except (ValueError, TypeError) as e:
+        raise ConfigError(f"scheduler: {short(address)} is not an address "
+                          f"({short(str(e), 80)}); expected one like tcp://host:8786") from None
+
+
+def run_cases(todo: list[dict], scheduler: str | None, workers: int, quiet: bool) -> int:
+    """Run the cases on the Dask cluster at ``scheduler``, or on a local one of ``workers``
+    single-threaded worker processes, with a progress bar over cases. SIGINT, SIGTERM and
+    SIGHUP stop the running cases (they write their checkpoints) and the cases not started;
+    returns the signal that stopped the sweep, or 0."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    from .progress import bar
+
+    if scheduler:
+        try:
+            client, cluster = Client(scheduler, timeout="10s"), None
+        except (OSError, ValueError, TypeError) as e:  # TimeoutError is an OSError
+            raise ConfigError(f"scheduler: cannot reach {short(scheduler)} "
+                              f"({type(e).__name__}: {short(str(e), 80)}); expected"
+                              " an address like tcp://host:8786") from None
+    else:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    failed = 0
+    got: list[int] = []
+    stop = Path(todo[0]["dir"]).parent.parent / STOP
+    stop.unlink(missing_ok=True)
+
+    def on_signal(signum, frame):  # stop the cases too, then wait for their checkpoints
+        got.append(signum)
+        stop.touch()  # cases not yet started return at once
+        stop_cases(todo)
+
+    old = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM,
+                                                   signal.SIGHUP)}
+    try:
+        futures = client.map(run_case, todo, pure=False)
+        with bar("cases {task.completed}/{task.total}", disable=quiet) as prog:
+            task = prog.add_task("sweep", total=len(todo), info="")
+            for k, fut in enumerate(as_completed(futures), start=1):
+                if got:
+                    stop_cases(todo)  # a case that started as the signal came
+                try:
+                    row = fut.result()
+                except Exception as e:  # a worker died: the case counts as failed
+                    row = dict(status="failed", name="?", error=str(e))
+                failed += row["status"] not in ("ok", "interrupted")
+                running = min(len(todo) - k, len(client.nthreads()))
+                prog.update(task, completed=k, info=f"{row['name']}: {row.get('outcome')} | "
+                            f"running {running}, failed {failed}")
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+        for s, h in old.items():
+            signal.signal(s, h)
+        stop.unlink(missing_ok=True)
+    return got[0] if got else 0
 
 
 def _resumable(run: Path, cfg: dict | None) -> bool:

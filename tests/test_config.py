@@ -57,7 +57,7 @@ def _cli(*args):
     (["--preset", "stretching", "--we", "-3"], "we:"),
     (["--preset", "stretching", "--set", "x=1.2"], "x:"),
     (["--preset", "stretching", "--set", "sigmaa=1"], "unknown config key"),
-    (["validate", "nothing"], "unknown validation case"),
+    (["validate", "nothing"], "argument CASE: invalid choice"),
     (["bench", "--sizes", "ten"], "sizes:"),
     (["--preset", "stretching", "--asr", "sometimes"], "--asr"),
     (["bench", "--case", "asr", "--set", "asr_k=1"], "asr_k:"),

@@ -143,10 +143,10 @@ class OutcomeTracker:
         self.last: Outcome | None = None
         self.deformation = float("nan")
         self.t_breakup: float | None = None
-        self._t = 0.0
+        self.t_last = 0.0
 
     STATE = ("m_small", "sigma", "e_avail", "l_circle", "settle_time", "relax", "touched",
-             "topology", "since", "deformation", "t_breakup", "_t")
+             "topology", "since", "deformation", "t_breakup", "t_last")
 
     def state_dict(self) -> dict:
         """Everything that follows the run, for a checkpoint (JSON-able)."""
@@ -177,19 +177,19 @@ class OutcomeTracker:
         self.deformation = (ke + self.sigma * max(interface_length - self.l_circle, 0.0)) \
             / self.e_avail
         self.last = out
-        self._t = t
+        self.t_last = t
         return out
 
     @property
     def settled(self) -> str:
         """Empty while unsettled, else the reason the outcome is settled."""
         out = self.last
-        if out is None or self._t - self.since < self.settle_time:
+        if out is None or self.t_last - self.since < self.settle_time:
             return ""
         if out.outcome == "coalescence" and self.deformation < self.relax:
             return (f"one drop relaxing: deformation energy {self.deformation:.3f} of the "
-                    f"available, topology unchanged for {self._t - self.since:.2f} D/U")
+                    f"available, topology unchanged for {self.t_last - self.since:.2f} D/U")
         if out.outcome in SEPARATIONS:
-            return (f"fragments receding, topology unchanged for {self._t - self.since:.2f} "
+            return (f"fragments receding, topology unchanged for {self.t_last - self.since:.2f} "
                     "D/U")
         return ""

@@ -6,6 +6,7 @@ from the tests (same code, smaller arguments).
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
 from collections.abc import Callable
@@ -61,28 +62,42 @@ def save_json(results: list[Result], path: str | Path) -> None:
     tmp.replace(path)
 
 
-def registry() -> dict[str, Callable[..., list[Result]]]:
-    from . import (
-        asr_checks,
-        collision,
-        kernel_checks,
-        laplace,
-        oscillation,
-        taylor_culick,
-        translation,
-    )
+@dataclass(frozen=True)
+class Case:
+    """A validation case: where its function lives, what it checks, and which of the CLI's
+    options (sigma, resolution, t_end, across) it takes; every case also takes config keys."""
 
-    return {
-        "kernel": kernel_checks.run,
-        "laplace": laplace.run,
-        "oscillation": oscillation.run,
-        "translation": translation.run,
-        "conservation": collision.run_conservation,
-        "collision": collision.run,
-        "taylor-culick": taylor_culick.run,
-        "asr-conservation": asr_checks.conservation,
-        "asr-bands": asr_checks.bands,
-        "asr-count": asr_checks.count,
-        "asr-static": asr_checks.static,
-        "asr-physics": asr_checks.physics,
-    }
+    module: str
+    function: str
+    about: str
+    options: tuple[str, ...] = ("resolution", "t_end")
+
+    def load(self) -> Callable[..., list[Result]]:
+        return getattr(importlib.import_module(f"{__name__}.{self.module}"), self.function)
+
+
+CASES: dict[str, Case] = {
+    "kernel": Case("kernel_checks", "run", "Yang-Liu kernel: normalisation, gradient, the "
+                   "averages of eqs. 13-14", ()),
+    "laplace": Case("laplace", "run", "static drop: pressure jump against sigma/R",
+                    ("sigma", "resolution", "t_end")),
+    "oscillation": Case("oscillation", "run", "oscillating drop: period against Rayleigh-Lamb",
+                        ("sigma", "resolution")),
+    "translation": Case("translation", "run", "translating drop: shape and spurious currents"),
+    "conservation": Case("collision", "run_conservation", "We 30 head-on: mass and momentum"),
+    "collision": Case("collision", "run", "We 30 head-on: stability, debris, conservation"),
+    "taylor-culick": Case("taylor_culick", "run", "retracting sheet: rim speed against "
+                          "Taylor-Culick", ("across", "t_end")),
+    "asr-conservation": Case("asr_checks", "conservation", "ASR: mass and momentum across "
+                             "splits and merges"),
+    "asr-bands": Case("asr_checks", "bands", "ASR: the band spacings of eq. 19"),
+    "asr-count": Case("asr_checks", "count", "ASR: particle count against uniform"),
+    "asr-static": Case("asr_checks", "static", "ASR: a static drop stays static"),
+    "asr-physics": Case("asr_checks", "physics", "ASR: Laplace, oscillation, translation with "
+                        "adaptive gas", ("resolution",)),
+}
+
+
+def registry() -> dict[str, Callable[..., list[Result]]]:
+    """Every case's function by name (imports the case modules, and Taichi)."""
+    return {name: c.load() for name, c in CASES.items()}
