@@ -1,4 +1,4 @@
-"""Adaptive spatial resolution (SPH-ASR; paper section II.B, METHOD section 2), in Taichi kernels.
+"""Adaptive spatial resolution (SPH-ASR; paper section II.B, docs/method.md §9), in Taichi kernels.
 
 One call of :meth:`Adapter.adapt` (every ``asr_interval`` outer steps, on a freshly sorted grid):
 

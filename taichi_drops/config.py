@@ -104,7 +104,7 @@ class Config:
     density: str = _f("auto", "density: re-initialised by kernel sum every outer step (volume "
                       "weighted) in both phases (reinit), in the gas only with the liquid by "
                       "continuity (reinit-gas), or continuity only; auto: reinit-gas at uniform "
-                      "resolution, continuity with asr (measured in the issue notes: the "
+                      "resolution, continuity with asr (measured, docs/validation.md: the "
                       "liquid's kernel-sum pressure noise tore the We 30 sheet)",
                       choices=("auto", "reinit", "reinit-gas", "continuity"))
     density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
@@ -150,7 +150,7 @@ class Config:
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)
     beta_gas: float = _f(0.2, "Monaghan beta, gas pairs (paper)", 0.0, 10.0)
-    # --- adaptive spatial resolution (paper section II.B, METHOD section 2) --------------------
+    # --- adaptive spatial resolution (paper section II.B, docs/method.md §9) --------------------
     asr: bool = _f(False, "adaptive resolution in the gas (on/off; off: uniform reference)")
     asr_k: float = _f(4.0, "band width K: band k is K spacings of its own size wide (eq. 19)",
                       3.0, 50.0)
@@ -322,7 +322,7 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
 QUALITY = {
     # draft: 20 per large diameter (at least 10 per small one) in a 10 D x 6 D box at uniform
     # resolution (the validated reference formulation; ASR's continuity density compresses the
-    # gas film at contact, see the collision issue note). Measured (docs/validation.md, "Draft
+    # gas film at contact, docs/validation.md). Measured (docs/validation.md, "Draft
     # resolution"): 10 and 15/D keep every preset's outcome label but shed up to 9 % and 19 %
     # of the liquid as debris, 20/D at most 6 %; paper: the paper's D/40 finest
     # spacing in its 30 D x 20 D box, with ASR

@@ -1,8 +1,8 @@
 """Initial particle layouts (numpy only, no Taichi).
 
 Both phases start on one square lattice of spacing dx = D/resolution filling the periodic box
-(METHOD §0.2: the Laplace pressure builds up over about two time units). The centre-of-mass
-frame and the drop placement follow paper eqs. 1-5 and METHOD §3.
+(docs/method.md §3: the Laplace pressure builds up over about two time units). The centre-of-mass
+frame and the drop placement follow paper eqs. 1-5 and docs/method.md §1.
 """
 
 from __future__ import annotations

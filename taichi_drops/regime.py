@@ -1,9 +1,9 @@
-"""Ashgriz & Poo (1990) regime boundaries and the regime map (METHOD §4.1 and §3).
+"""Ashgriz & Poo (1990) regime boundaries and the regime map (docs/method.md §10 and §1).
 
 Reflexive separation above We_ref(x), stretching separation above We_str(x) (on its branch
 that falls with x), coalescence below both; bouncing is ignored, as in the paper.
 
-2D rescaling (METHOD §3): kinetic over surface energy at impact is We Delta / (8 (1+Delta)
+2D rescaling (docs/method.md §1): kinetic over surface energy at impact is We Delta / (8 (1+Delta)
 (1+Delta^2)) in 2D and We Delta^2 / (12 (1+Delta^3)(1+Delta^2)) for spheres, so a 3D boundary
 We_3D carries the same energy ratio in 2D at We_2D = We_3D * 2 Delta (1+Delta) / (3 (1+Delta^3))
 (2/3 for equal drops).

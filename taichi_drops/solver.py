@@ -1,6 +1,6 @@
 """The step pipeline: two-phase weakly compressible SPH, top to bottom in the order it runs.
 
-Two-level time stepping after SPHinXsys (METHOD §0.2). One *outer* step of size Dt:
+Two-level time stepping after SPHinXsys (docs/method.md §3). One *outer* step of size Dt:
   1. sort into cells (neighbour rebuild), re-initialise density (volume weighted);
   2. surface tension (colour gradient, curvature, CSF force) and viscosity, held fixed;
   3. n acoustic steps dt = Dt/n, each:  rho += dt/2 Drho; p = EOS; x += dt/2 u;

@@ -1,4 +1,4 @@
-"""Time-step limits of the two-level scheme (METHOD §0.2 and §1.9), and which one binds."""
+"""Time-step limits of the two-level scheme (docs/method.md §3), and which one binds."""
 
 import math
 

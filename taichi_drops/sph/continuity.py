@@ -2,7 +2,7 @@
 
 The paper's eq. (15), d rho_i/dt = sum_j m_j u_ij . grad W_ij, lets a gas particle next to water
 see a rate ~1000x too large (m_j is a water mass). Within one phase the form used here equals it;
-across the interface it follows SPHinXsys' multiphase scheme (METHOD §0.2).
+across the interface it follows SPHinXsys' multiphase scheme (docs/method.md §3).
 """
 
 import taichi as ti
@@ -13,7 +13,7 @@ def reinit_weight(mj, rho0j, wij):
     """Density re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0, V0_j = m_j / rho0_j.
 
     Weighting by the reference volume V0_j (not by V_i) keeps the sum right when neighbours
-    have unequal volumes (adaptive resolution, METHOD §0.3 item 4).
+    have unequal volumes (adaptive resolution, docs/method.md §9 item 4).
     """
     return mj / rho0j * wij
 
@@ -27,7 +27,7 @@ def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, grad, dwr, relax_mode: ti
     pressure relaxation rho_i V_j (p_i - p_j)(Z_i + Z_j)/(Z_i^2 + Z_j^2) dW/dr for
     relax_mode 2 (all pairs) or 1 (same-phase pairs only; 0: none). Across the interface the
     pressure jump is the Laplace jump that surface tension holds, so relaxing it there works
-    against the capillary force (measured: see the issue note).
+    against the capillary force (measured: docs/validation.md).
     """
     div = 0.0
     if same:

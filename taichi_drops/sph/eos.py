@@ -1,8 +1,8 @@
-"""Equation of state: linear weakly compressible, one sound speed for both phases (METHOD §0.2).
+"""Equation of state: linear weakly compressible, one sound speed for both phases (method.md §3).
 
 p = rho0_k c^2 (rho/rho0_k - 1), no background pressure. A background pressure makes the
 lattice elastic (a sigma = 0 drop oscillates) and a per-phase sound speed either biased the
-Laplace jump or drove the gas unstable (METHOD §0.1).
+Laplace jump or drove the gas unstable (docs/method.md §4).
 """
 
 import taichi as ti

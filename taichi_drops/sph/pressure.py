@@ -1,4 +1,4 @@
-"""Pressure force and numerical dissipation (METHOD §0.2; paper eqs. 16-18).
+"""Pressure force and numerical dissipation (docs/method.md §3; paper eqs. 16-18).
 
 The force on i from j is F_ij = -V_i V_j P_ij grad W_ij with P_ij from :func:`pair_pressure`;
 it is antisymmetric in (i, j), so linear momentum is conserved to round-off.

@@ -1,14 +1,14 @@
-"""CSF surface tension (paper eq. 11 and the third term of eq. 16, reconstructed in METHOD §1.5).
+"""CSF surface tension (paper eq. 11 and the third term of eq. 16; docs/method.md §7).
 
 F = sigma kappa grad c with kappa = -div(n), n = grad c / |grad c| pointing into the liquid.
 Three passes over the neighbours:
   1. colour gradient G_i (normals only, volume weighted, difference form);
   2. curvature: the divergence of the normals over pairs with valid normals, with the full
-     correction matrix (:func:`curvature_from_terms`; METHOD §0.2 had Adami's scalar
-     renormalisation), then smoothed toward interface values with |G| weights (METHOD §0.2);
+     correction matrix (:func:`curvature_from_terms`; Adami's scalar renormalisation is the
+     ``trace`` option), then smoothed toward interface values with |G| weights;
   3. density-weighted force: the liquid takes almost all of it.
 
-Curvature mapped to the interface (an improvement on METHOD §0.2, measured in the issue note):
+Curvature mapped to the interface (measured in docs/validation.md):
 the divergence of the normal field at a particle a distance d inside the interface is the local
 1/r, not the interface's 1/R, and the density-weighted force acts on the liquid side, so the
 Laplace jump came out ~10 % high. kappa <- kappa / (1 + kappa d) moves each particle's value to

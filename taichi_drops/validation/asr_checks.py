@@ -1,4 +1,4 @@
-"""Adaptive-resolution checks (METHOD §4.4): conservation, bands (eq. 19), particle count, and
+"""Adaptive-resolution checks (method.md §10): conservation, bands (eq. 19), particle count, and
 the solver's analytic cases with ASR on against ASR off."""
 
 from __future__ import annotations
@@ -173,7 +173,7 @@ def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillat
 
 def static(resolution: int = 20, t_end: float = 2.0, **overrides) -> list[Result]:
     """A drop at rest in banded gas: the gas density stays within 3 % of its reference across
-    band transitions (METHOD §4.4: 1-3 %), and the layout is stable (few split/merge events)."""
+    band transitions (method.md §10: 1-3 %), and the layout is stable (few split/merge events)."""
     cfg = config.make(case="drop", we=overrides.pop("we", 10.0), re=overrides.pop("re", 1000.0),
                       box=overrides.pop("box", (3.0, 3.0)), resolution=resolution, asr=True,
                       **overrides)

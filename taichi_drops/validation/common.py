@@ -26,7 +26,7 @@ def radial(snap: dict[str, np.ndarray], box: tuple[float, float], centre: np.nda
 
 
 def pressure_jump(snap, box, radius: float, h: float) -> float:
-    """<p> over liquid at r < R - 3h minus <p> over gas at R + 3h < r < R + 0.5 (METHOD §4.2)."""
+    """<p> over liquid at r < R - 3h minus <p> over gas at R + 3h < r < R + 0.5 (method.md §10)."""
     c = liquid_centroid(snap, box)
     _, r = radial(snap, box, c)
     liq = snap["phase"] == LIQUID

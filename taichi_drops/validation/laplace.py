@@ -1,4 +1,4 @@
-"""Laplace law: a static drop R = 0.5 in air; the pressure jump against sigma/R (METHOD §4.2).
+"""Laplace law: a static drop R = 0.5 in air; the pressure jump against sigma/R (method.md §10).
 
 Both phases start on one lattice at rest; the jump builds up over about 2 time units, so the
 average is taken over [t_avg, t_end]. Spurious currents are reported as the time average of

@@ -1,4 +1,4 @@
-"""Mode-2 capillary oscillation of a drop started with the velocity u = A (x, -y) (METHOD §4.3).
+"""Mode-2 capillary oscillation of a drop started with the velocity u = A (x, -y) (method.md §10).
 
 omega_2^2 = 6 sigma / ((rho_L + rho_G) R^3) (2D, inviscid, two fluids); viscous decay rate
 beta_2 = 4 nu / R^2 (Lamb's dissipation method in 2D). The sigma = 0 control must show no

@@ -1,4 +1,4 @@
-"""A drop moving at U = 1 through still air keeps its area (METHOD §4.4).
+"""A drop moving at U = 1 through still air keeps its area (docs/method.md §10).
 
 Area = sum of m/rho over the largest liquid fragment, so shed particles count as lost area.
 """
