@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", parser_class=_Parser)
 
     r = sub.add_parser("run", help="simulate a collision from a preset")
-    r.add_argument("--preset", default="stretching",
+    r.add_argument("--preset", default=None,
                    help="preset name (see 'taichi-drops presets') or path to a TOML file")
     r.add_argument("--we", type=float, help="Weber number rho d_s u^2/sigma, > 0")
     r.add_argument("--x", type=float, help="impact parameter 2X/(d_l+d_s), in [0, 1)")
@@ -88,6 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--max-steps", type=int, default=None,
                    help="stop after this many outer steps, >= 1 (smoke tests; with --gui: frames)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--no-picture", dest="picture", action="store_false",
+                   help="do not write strip.png (six snapshots of the speed) at the end")
     _config_args(r)
     _runtime_args(r)
 
@@ -95,6 +97,8 @@ def build_parser() -> argparse.ArgumentParser:
     rs.add_argument("dir", help="the run's output folder (holds checkpoint.h5)")
     rs.add_argument("--t-end", type=float, default=None, help="new end time, D/U, > 0")
     rs.add_argument("--quiet", action="store_true", help="no progress bar")
+    rs.add_argument("--no-picture", dest="picture", action="store_false",
+                    help="do not write strip.png at the end")
     _runtime_args(rs)
 
     rd = sub.add_parser("render", help="video (mp4, gif) or PNG strip of a run's snapshots")
@@ -196,8 +200,34 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+OVERVIEW = """\
+taichi-drops {version}: binary collisions of water drops in air (2D), two-phase SPH with
+adaptive resolution. Units: the drop diameter D, the relative speed U, the water density.
+
+  taichi-drops --preset stretching      run a preset (see below); results in runs/PRESET/
+  taichi-drops --we 30 --x 0.5          a custom case (other settings from 'stretching')
+  taichi-drops render runs/stretching   a video of a run (--strip N: one PNG of N frames)
+  taichi-drops --preset reflexive --gui watch a run live (needs a display and Vulkan)
+  taichi-drops resume runs/stretching   continue an interrupted run
+  taichi-drops sweep --we 5,30 --x 0,0.5 --out SWEEP   a regime map (Dask)
+  taichi-drops compare runs/stretching  against the independent VOF reference
+  taichi-drops validate all             the analytic validation cases
+
+Presets:
+{presets}
+
+Every command has --help; 'taichi-drops presets --keys' lists every config key."""
+
+
+def overview() -> str:
+    from . import __version__, presets
+
+    lines = "\n".join(f"  {n:24s} {d}" for n, d in presets.describe())
+    return OVERVIEW.format(version=__version__, presets=lines)
+
+
 def _parse(argv: list[str]) -> argparse.Namespace:
-    if not argv or argv[0] not in (*COMMANDS, "-h", "--help"):
+    if argv[0] not in (*COMMANDS, "-h", "--help"):
         argv = ["run", *argv]
     return build_parser().parse_args(argv)
 
@@ -210,8 +240,17 @@ def _fail(msg: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:  # no command: say what there is, run nothing
+        print(overview())
+        return 0
+    if argv[0] in ("--version", "-V"):
+        from . import __version__
+
+        print(f"taichi-drops {__version__}")
+        return 0
     try:
-        args = _parse(list(sys.argv[1:] if argv is None else argv))
+        args = _parse(argv)
     except SystemExit as e:  # argparse: --help (0) or a usage error (2, one line printed)
         return int(e.code or 0)
     try:

@@ -52,7 +52,13 @@ def run(args: argparse.Namespace) -> int:
                                           "quality", "output_interval", "checkpoint_interval")
             if getattr(args, k) is not None}
     over.update(_overrides(args))
-    cfg = presets.load(args.preset, **over)
+    preset, name = args.preset, Path(args.preset or "stretching").stem
+    custom = {k: over[k] for k in ("we", "x", "delta") if k in over}
+    if preset is None and custom:  # a case of the user's own, not the default preset's
+        name = "custom-" + "-".join(f"{k}{v:g}" for k, v in custom.items())
+        over.setdefault("description", "custom case: " + ", ".join(
+            f"{k} {v:g}" for k, v in custom.items()) + " (other settings: the stretching preset)")
+    cfg = presets.load(preset or "stretching", **over)
     if args.max_steps is not None and args.max_steps < 1:
         raise ConfigError(f"max-steps: must be >= 1, got {args.max_steps}")
     if args.video:
@@ -61,7 +67,6 @@ def run(args: argparse.Namespace) -> int:
         bad = [f for f in args.video.split(",") if f.strip() not in FIELDS]
         if bad:
             raise ConfigError(f"video: fields must be among {', '.join(FIELDS)}, got {bad[0]!r}")
-    name = Path(args.preset).stem
     out = Path(args.out or Path("runs") / name)
     from .io import check_out_dir
 
@@ -280,13 +285,18 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     elif status == 0:
         files.checkpoint()
     files.finish(summary)
-    if getattr(args, "video", None) and not status:
+    if not status and (getattr(args, "video", None) or args.picture):
         from . import io
         from .render import render_run
 
-        fields = [f.strip() for f in args.video.split(",") if f.strip()]
-        path = render_run(io.open_run(out), fields, out / "video.mp4")
-        print(f"video: {path}")
+        run = io.open_run(out)
+        if args.picture and len(run) >= 2:  # the first look at a run: six snapshots of |u|
+            path = render_run(run, ["velocity"], out / "strip.png", strip=min(6, len(run)))
+            print(f"picture: {path}")
+        if getattr(args, "video", None):
+            fields = [f.strip() for f in args.video.split(",") if f.strip()]
+            path = render_run(run, fields, out / "video.mp4")
+            print(f"video: {path}")
     if status:
         return status
     sat = f", {summary['n_satellites']} satellite(s)" if summary["n_satellites"] else ""

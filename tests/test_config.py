@@ -86,6 +86,36 @@ def test_cli_run_smoke(tmp_path):
     s = json.loads((out / "summary.json").read_text())
     assert s["outer_steps"] == 3 and s["particles"] > 0
     assert json.loads((out / "config.json").read_text())["we"] == 53.0
+    # the first look at a run: a strip of its snapshots, its path printed
+    assert f"picture: {out / 'strip.png'}" in p.stdout
+    import imageio.v3 as iio
+
+    img = iio.imread(out / "strip.png")
+    assert img.ndim == 3 and img.shape[1] > img.shape[0] and img.std() > 10
+
+
+def test_bare_command_and_version_run_nothing(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "taichi_drops"], capture_output=True, text=True,
+                       cwd=tmp_path, timeout=60)
+    assert p.returncode == 0 and "--preset stretching" in p.stdout and "Fig. 11" in p.stdout
+    assert not (tmp_path / "runs").exists()
+    p = _cli("--version")
+    from taichi_drops import __version__
+
+    assert p.returncode == 0 and p.stdout.strip() == f"taichi-drops {__version__}"
+
+
+def test_a_run_without_a_preset_is_labelled_custom(tmp_path):
+    import json
+
+    out = tmp_path / "c"
+    p = _cli("--we", "5", "--x", "0.2", "--max-steps", "2", "--quiet", "--resolution", "10",
+             "--out", str(out), "--threads", "2", "--no-picture")
+    assert p.returncode == 0, p.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert s["preset"] == "custom-we5-x0.2" and "Fig." not in s["description"]
+    assert s["description"].startswith("custom case: we 5, x 0.2")
+    assert not (out / "strip.png").exists()
 
 
 def test_cli_validate_kernel_writes_json(tmp_path):
