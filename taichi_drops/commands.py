@@ -169,9 +169,14 @@ def render(args: argparse.Namespace) -> int:
 
 
 def sweep(args: argparse.Namespace) -> int:
+    import importlib.util
+
     from . import presets
     from . import sweep as sw
 
+    if importlib.util.find_spec("distributed") is None:
+        raise ConfigError("sweep: needs dask.distributed, which this install lacks; install it "
+                          "with: pip install 'taichi-drops[sweep]'")
     wes = sw.parse_values(args.we, "we", 0.0, 1e6, lo_open=True)
     xs = sw.parse_values(args.x, "x", 0.0, 1.0, hi_open=True)
     deltas = sw.parse_values(args.delta, "delta", 0.0, 1.0, lo_open=True)

@@ -163,3 +163,15 @@ def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_cha
     assert "0 already finished" in p.stderr and "2 with results of other settings" in p.stderr
     assert all(r["t"] == pytest.approx(0.3, abs=1e-6)
                for r in json.loads((out / "results.json").read_text()))
+
+
+def test_without_dask_the_sweep_names_the_extra_to_install(tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "distributed" else real(name, *a))
+    rc = cli.main(["sweep", "--we", "5", "--x", "0", "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "pip install 'taichi-drops[sweep]'" in err[0]
+    assert not (tmp_path / "s").exists()
