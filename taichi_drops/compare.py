@@ -142,7 +142,8 @@ def figure(res: dict, path: str | Path, n_panels: int = 8) -> Path:
 
     got, ref = res["got"], res["ref"]
     run = open_run(res["run"])
-    t_max = min(float(got["series"]["t"][-1]), float(ref.contour_times[-1]))
+    ref_end = ref.contour_times[-1] if len(ref.contour_times) else ref.series["t"][-1]
+    t_max = min(float(got["series"]["t"][-1]), float(ref_end))
     times = np.linspace(0.0, t_max, n_panels)
     snaps_t = run.times - got["shift"]
     L = np.asarray(got["box"])

@@ -57,6 +57,23 @@ def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime
     return _current
 
 
+def fresh() -> Runtime:
+    """Discard every Taichi field and kernel of this process and initialise again with the same
+    settings. Fields are numbered by the order they are made in, and compiled kernels are cached
+    on disk under those numbers: after a reset a new simulation's fields get the numbers the first
+    one's got, so its kernels load from the cache instead of compiling again (measured: the
+    second small run in one process took 26 s without a reset, 8 s with one). Everything built on
+    Taichi before the call is invalid after it."""
+    global _current
+    if _current is None:
+        return init()
+    import taichi as ti
+
+    was, _current = _current, None
+    ti.reset()
+    return init(was.arch, was.fp, was.threads)
+
+
 def current() -> Runtime:
     """The active runtime, initialising the CPU f64 default if nothing did yet."""
     return _current if _current is not None else init()

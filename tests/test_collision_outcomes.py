@@ -16,6 +16,7 @@ from taichi_drops import cli, compare
     ("coalescence", "coalescence", 2.0),
     ("stretching", "stretching_separation", None),
 ])
+@pytest.mark.slow
 def test_preset_outcome_at_draft_quality(preset, expected, t_end, tmp_path):
     out = tmp_path / preset
     more = ["--t-end", str(t_end)] if t_end else []

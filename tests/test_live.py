@@ -61,6 +61,7 @@ def test_window_under_xvfb_opens_steps_and_closes(tmp_path):
     assert "live window closed after 3 frames" in p.stdout
 
 
+@pytest.mark.slow
 def test_without_a_display_it_says_so_and_writes_a_video(tmp_path, monkeypatch, capsys):
     from taichi_drops import cli
 

@@ -95,6 +95,7 @@ def test_mixed_fragments_apart_along_the_axis_are_unsettled():
     assert out.outcome == "unsettled" and "along" in out.reason
 
 
+@pytest.mark.slow
 def test_tracker_breakup_time_is_the_first_split_into_two_main_fragments():
     half = lambda x: np.where(x[:, 0] < 4, 1, 2)  # noqa: E731
     apart = label(blob((3, 2.5), 0.5, (0.3, 0), 1), blob((5, 2.5), 0.5, (-0.3, 0), 2))
@@ -155,6 +156,7 @@ def test_tracker_settles_only_after_the_settle_time():
     assert "receding" in tr.settled
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", presets.names())
 def test_every_preset_runs_two_steps(name, tmp_path):
     out = tmp_path / name

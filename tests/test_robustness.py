@@ -39,6 +39,7 @@ def _readable(out: Path) -> io.Run:
     return run
 
 
+@pytest.mark.slow
 def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path, capsys):
     out = tmp_path / "busy"
     proc = subprocess.Popen([sys.executable, "-m", "taichi_drops", *SMALL, "--t-end", "50",
@@ -118,6 +119,7 @@ def test_a_full_disk_is_one_line_exit_1_and_keeps_what_was_written(small_disk, s
     assert not list(out.rglob("*.tmp"))  # no half-written temporary file is left
 
 
+@pytest.mark.slow
 def test_planted_symbolic_links_are_replaced_not_followed(tmp_path):
     out = tmp_path / "links"
     (out / "snapshots").mkdir(parents=True)
@@ -146,6 +148,7 @@ def test_a_symlinked_snapshot_folder_is_refused(tmp_path, capsys):
     assert not list((tmp_path / "elsewhere").iterdir())
 
 
+@pytest.mark.slow
 def test_a_damaged_snapshot_is_left_out_and_named(tmp_path):
     out = tmp_path / "d"
     assert cli.main([*SHORT, *TWO, "--t-end", "0.15", "--out", str(out)]) == 0
@@ -157,6 +160,7 @@ def test_a_damaged_snapshot_is_left_out_and_named(tmp_path):
     assert len(run.snapshot(0)["x"]) > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("field", ["u", "x", "rho"])
 def test_a_nan_is_a_blow_up_with_a_named_cause(field):
     cfg = config.make(case="drop", resolution=10, box=(3.0, 3.0))

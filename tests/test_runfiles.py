@@ -49,6 +49,7 @@ def test_round_trip_hdf5_xdmf_and_reader(tmp_path):
     assert (snaps[-1]["fragment"][~liquid] == -1).all()
 
 
+@pytest.mark.slow
 def test_resume_matches_the_uninterrupted_run(tmp_path):
     """Serial f64: the resumed run takes the same steps; diagnostics equal to round-off."""
     a, b = tmp_path / "a", tmp_path / "b"
@@ -76,6 +77,7 @@ def test_resume_matches_the_uninterrupted_run(tmp_path):
 OLD = Path(__file__).parent / "data" / "checkpoint-v0"
 
 
+@pytest.mark.slow
 def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
     """tests/data/checkpoint-v0: a run stopped at t = 0.2 by the code of 2026-12-16 (clock and
     outcome tracker as flat keys). Resumed to 0.25 it ends bit for bit where a fresh run of the
@@ -113,6 +115,7 @@ def _wait_for(path: Path, proc, timeout=300.0):
         time.sleep(0.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143),
                                          (signal.SIGHUP, 129)])
 def test_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig, status):
@@ -150,6 +153,7 @@ def test_a_signal_inside_a_long_first_step_is_honoured_within_seconds(tmp_path):
         io.read_checkpoint(out / "checkpoint.h5")
 
 
+@pytest.mark.slow
 def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
     out = tmp_path / "k"
     proc = _start(out)
@@ -174,6 +178,7 @@ def test_kill_9_keeps_the_flushed_snapshots_and_resume_continues(tmp_path):
     assert s["wall_s"] > meta["clock"]["wall"]
 
 
+@pytest.mark.slow
 def test_blow_up_stops_names_the_quantity_and_keeps_the_checkpoint(tmp_path, monkeypatch,
                                                                     capsys):
     out = tmp_path / "b"
@@ -290,6 +295,7 @@ def test_bad_resume(kind, tmp_path, capsys):
         assert sorted(os.listdir(d)) == (["checkpoint.h5"] if kind == "corrupt" else [])
 
 
+@pytest.mark.slow
 def test_output_folder_with_a_different_run_is_refused(tmp_path, capsys):
     out = tmp_path / "o"
     assert cli.main([*SMALL, "--max-steps", "1", "--out", str(out), "--threads", "2"]) == 0
@@ -315,6 +321,7 @@ for t in r.TimestepValues:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("pvbatch") is None, reason="needs ParaView (pvbatch)")
 def test_paraview_opens_the_run_as_a_time_series(tmp_path):
     out = tmp_path / "pv"

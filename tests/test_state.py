@@ -58,6 +58,7 @@ def test_collision_setup_centre_of_mass_frame():
     assert liq.sum() > 0
 
 
+@pytest.mark.slow
 def test_reinit_gas_resets_the_gas_density_and_keeps_the_liquid_one():
     """density = reinit-gas (the uniform default): the kernel sum re-anchors the gas only; the
     liquid keeps the density its continuity equation gave it."""

@@ -32,6 +32,7 @@ def _frozen(resolution=20, **over):
     return cfg, s, _offsets(cfg, s)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("resolution", [20, 40])
 def test_interface_curvature_and_total_force(resolution):
     cfg, s, d = _frozen(resolution)
@@ -67,6 +68,7 @@ def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
     return st.snapshot(("kappa",))["kappa"][near] * r[near]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("resolution", [20, 40])
 def test_corrected_divergence_is_exact_in_the_cut_off_band(resolution):
     # div(-x/|x|) = -1/r, so kappa r = 1. The valid neighbours stop across the band, and the

@@ -86,6 +86,7 @@ def test_tiny_sweep_on_a_local_dask_cluster(tmp_path):
     assert cli.main(["regime-map", str(out)]) == 0  # redraw without rerunning
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
     out = tmp_path / "sw"
     args = [sys.executable, "-m", "taichi_drops", *SWEEP, "--we", "20,40,60", "--x", "0",
@@ -108,6 +109,7 @@ def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
     assert len(json.loads((out / "results.json").read_text())) == 3
 
 
+@pytest.mark.slow
 def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
     from taichi_drops import config, presets, sweep
 

@@ -16,6 +16,7 @@ def test_rim_speed_within_10_percent_at_8_particles_across():
     assert abs(m["ratio"] - 1.0) < 0.10, m["ratio"]
 
 
+@pytest.mark.slow
 def test_two_particles_across_keep_their_tension_only_without_the_false_curvature():
     # 960 particles. The film is thinner than the curvature support: with every neighbour
     # the flipped normals of its two faces read as a curvature that squeezes it, and the rim

@@ -80,16 +80,20 @@ class Reference:
 
     @cached_property
     def _contours(self):
-        return np.load(self.path / "contours.npz")
+        p = self.path / "contours.npz"
+        return np.load(p) if p.exists() else None
 
     @property
     def contour_times(self) -> np.ndarray:
-        return self._contours["times"]
+        return self._contours["times"] if self._contours is not None else np.zeros(0)
 
     def contours(self, t: float) -> list[np.ndarray]:
-        """The T = 0.5 polylines (columns x, y) at the stored time nearest ``t``."""
-        k = int(np.argmin(np.abs(self.contour_times - t)))
+        """The T = 0.5 polylines (columns x, y) at the stored time nearest ``t`` (none for the
+        regime-map cases, which keep only their summary and series)."""
         z = self._contours
+        if z is None:
+            return []
+        k = int(np.argmin(np.abs(self.contour_times - t)))
         return [z[n] for n in sorted(z.files) if n.startswith(f"t{k:03d}_c")]
 
 
