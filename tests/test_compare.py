@@ -20,7 +20,9 @@ def test_shape_summary_of_a_reference_series_reproduces_its_own_summary(name):
     assert s["max_ext_y"] == pytest.approx(ref["max_ext_y_largest"], abs=1e-5)
     assert s["max_ext_x"] == pytest.approx(ref["max_ext_x_largest"], abs=1e-5)
     assert s["t_max_ext_y"] == pytest.approx(ref["t_max_ext_y"], abs=1e-9)
-    assert len(shape.end_state(r.fragments_end())["main"]) == ref["n_main_end"]
+    # at most two main fragments by definition (post.py counts every region of >= 10 %: the
+    # mirrored quarter run of We 53 head-on ends in four)
+    assert len(shape.end_state(r.fragments_end())["main"]) == min(ref["n_main_end"], 2)
 
 
 def test_reference_cases_and_their_outcomes():
