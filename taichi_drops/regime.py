@@ -122,7 +122,8 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
 
     fig, ax = plt.subplots(figsize=(9.5, 5.2), dpi=120)
     xs = np.linspace(0.0, 0.99, 400)
-    we_hi = max([r["we"] for r in rows] + [60.0]) * 1.15
+    pts = vof_points(delta)
+    we_hi = max([r["we"] for r in rows] + [we for we, _, _ in pts] + [60.0]) * 1.15
     for rescale, ls in ((False, "-"), (True, "--")):
         s = scale_2d(delta) if rescale else 1.0
         tag = "A&P (3D)" if not rescale else "A&P rescaled to 2D"
@@ -148,11 +149,10 @@ def plot(rows: Sequence[dict], delta: float, path: Path, title: str = "") -> dic
         if r.get("n_satellites"):
             ax.annotate(f"+{r['n_satellites']}", (r["x"], r["we"]), xytext=(5, 4),
                         textcoords="offset points", fontsize=7, zorder=4)
-    pts = vof_points(delta)
     for k, (we, x, o) in enumerate(pts):  # the VOF reference: large open markers
         mk, col, _ = MARKERS.get(o, MARKERS["unsettled"])
-        ax.scatter([x], [we], marker=mk, s=260, facecolors="none", edgecolors=col,
-                   linewidths=1.6, zorder=2,
+        style = dict(c=col) if mk in "xX" else dict(facecolors="none", edgecolors=col)
+        ax.scatter([x], [we], marker=mk, s=260, linewidths=1.6, zorder=2, **style,
                    label="2D VOF reference (Gerris), open markers" if k == 0 else None)
     vof, n_vof = vof_agreement(rows, delta)
     scores = dict(plain=agreement(rows, delta, False), rescaled=agreement(rows, delta, True),
