@@ -164,7 +164,10 @@ def render(args: argparse.Namespace) -> int:
     except (KeyError, ValueError, TypeError, IndexError) as e:  # a malformed run file
         raise ConfigError(f"run: {run.path} is malformed ({type(e).__name__}: "
                           f"{config_mod.short(str(e), 80)})") from None
-    print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'})")
+    odd = out.suffix == ".mp4" and any(v % 2 for v in size)
+    pad = "; padded to even sizes by a white pixel for H.264" if odd else ""
+    print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'}"
+          f"{pad})")
     return 0
 
 

@@ -195,6 +195,15 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
     return img
 
 
+def even(img: np.ndarray) -> np.ndarray:
+    """``img`` padded with white by a pixel where its height or width is odd: H.264 in mp4
+    (yuv420p) needs even sizes."""
+    h, w = img.shape[:2]
+    if h % 2 == 0 and w % 2 == 0:
+        return img
+    return np.pad(img, ((0, h % 2), (0, w % 2), (0, 0)), constant_values=255)
+
+
 def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 540),
                clim: tuple[float, float] | None = None, gas: str = "faint",
                strip: int = 0, title: str | None = None) -> Path:
@@ -226,8 +235,8 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
                 kw["macro_block_size"] = 1
             with imageio.get_writer(part, **kw) as wr:
                 for s in snaps:
-                    wr.append_data(panels([s] * len(fields), fields, clims, view, title, size,
-                                          gas))
+                    img = panels([s] * len(fields), fields, clims, view, title, size, gas)
+                    wr.append_data(even(img) if out.suffix == ".mp4" else img)
         os.replace(part, out)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)

@@ -98,6 +98,13 @@ def test_video_decodes_with_the_frame_count_and_size(tmp_path, suffix):
     assert frames.shape[0] == 6 and frames.shape[1:3] == (360, 640)
 
 
+def test_an_odd_mp4_size_is_padded_to_even(tmp_path):
+    out = render.render_run(fake_run(3), ["velocity"], tmp_path / "odd.mp4", size=(641, 361))
+    frames = iio.imread(out, index=None)
+    assert frames.shape[0] == 3 and frames.shape[1:3] == (362, 642)
+    assert not [p for p in tmp_path.iterdir() if p.name != "odd.mp4"]  # nothing left beside it
+
+
 def test_strip_holds_n_frames(tmp_path):
     out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
                             size=(640, 300))
