@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
                                           "quality", "output_interval", "checkpoint_interval")
             if getattr(args, k) is not None}
     over.update(_overrides(args))
+    over.update(getattr(args, "settings", {}))  # typed config keys from the Python API
     preset, name = args.preset, Path(args.preset or "stretching").stem
     custom = {k: over[k] for k in ("we", "x", "delta") if k in over}
     if preset is None and custom:  # a case of the user's own, not the default preset's
@@ -67,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
         bad = [f for f in args.video.split(",") if f.strip() not in FIELDS]
         if bad:
             raise ConfigError(f"video: fields must be among {', '.join(FIELDS)}, got {bad[0]!r}")
-    out = Path(args.out or Path("runs") / name)
+    out = args.run_dir = Path(args.out or Path("runs") / name)  # read back by the Python API
     from .io import check_out_dir
 
     check_out_dir(out, config_mod.to_dict(cfg), args.overwrite)

@@ -395,6 +395,23 @@ class Run:
         for k in range(len(self)):
             yield self.snapshot(k)
 
+    def snapshots(self):
+        """Every snapshot in time order (dicts of numpy arrays with ``t``)."""
+        return iter(self)
+
+    @property
+    def summary(self) -> dict:
+        """The run's summary.json (outcome, fragments, errors, timings); {} while running."""
+        p = self.path.parent / "summary.json"
+        return json.loads(p.read_text()) if p.exists() else {}
+
+    def render(self, out: str | Path, fields=("velocity",), **kw) -> Path:
+        """A video (.mp4, .gif) or, with ``strip=N``, a PNG strip of this run
+        (:func:`taichi_drops.render.render_run`)."""
+        from .render import render_run
+
+        return render_run(self, list(fields), Path(out), **kw)
+
 
 def open_run(path: str | Path) -> Run:
     """Open ``run.h5`` (or the folder holding it) for reading. Snapshots whose files are

@@ -1,0 +1,26 @@
+"""The Python API: a run, its summary, snapshots and render, and bad input as ConfigError."""
+
+import pytest
+
+import taichi_drops as td
+
+
+def test_run_open_and_render(tmp_path):
+    run = td.run("stretching", out=tmp_path / "r", resolution=10, max_steps=2, threads=2,
+                 box=(14.0, 6.0), picture=False)
+    assert run.summary["outer_steps"] == 2 and run.summary["preset"] == "stretching"
+    assert len(run) == 2 and run.config["resolution"] == 10
+    snaps = list(run.snapshots())
+    assert snaps[-1]["t"] > 0 and len(snaps[-1]["x"]) == run.summary["particles"]
+    again = td.open_run(tmp_path / "r")
+    assert list(again.times) == list(run.times)
+    out = run.render(tmp_path / "r.png", strip=2)
+    assert out.is_file() and out.stat().st_size > 1000
+
+
+def test_bad_input_is_a_config_error_with_the_cli_message(tmp_path):
+    with pytest.raises(td.ConfigError, match="we"):
+        td.run("stretching", out=tmp_path / "b", we=-1.0)
+    with pytest.raises(td.ConfigError, match="unknown"):
+        td.run("stretching", out=tmp_path / "b", no_such_key=1)
+    assert not (tmp_path / "b").exists()
