@@ -176,7 +176,7 @@ def sweep(args: argparse.Namespace) -> int:
     import importlib.util
 
     from . import presets
-    from . import sweep as sw
+    from . import sweeps as sw
 
     if importlib.util.find_spec("distributed") is None:
         raise ConfigError("sweep: needs dask.distributed, which this install lacks; install it "
@@ -228,7 +228,7 @@ def sweep(args: argparse.Namespace) -> int:
 
 
 def _finish_sweep(root: Path, rows: list[dict]) -> int:
-    from . import sweep as sw
+    from . import sweeps as sw
 
     sw.write_table(root, rows)
     maps = sw.draw_maps(root, rows) if rows else {}
@@ -247,7 +247,7 @@ def _finish_sweep(root: Path, rows: list[dict]) -> int:
 
 
 def regime_map(args: argparse.Namespace) -> int:
-    from . import sweep as sw
+    from . import sweeps as sw
 
     root = Path(args.dir)
     skipped: list[str] = []

@@ -71,10 +71,12 @@ SWEEP = ["sweep", "--we", "20,60", "--x", "0,0.6", "--quality", "custom", "--t-e
          "--set", "resolution=8", "--set", "gap=0.4", "--quiet"]
 
 
-def test_tiny_sweep_on_a_local_dask_cluster(tmp_path):
+def test_tiny_sweep_on_a_local_dask_cluster(tmp_path, capfd):
     out = tmp_path / "sw"
     rc = cli.main([*SWEEP, "--out", str(out), "--workers", "2"])
     assert rc == 0
+    err = capfd.readouterr().err
+    assert "Warning" not in err and "HTTP server" not in err, err[-2000:]
     rows = json.loads((out / "results.json").read_text())
     assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
     assert {(r["we"], r["x"]) for r in rows} == {(20, 0), (20, 0.6), (60, 0), (60, 0.6)}
@@ -111,7 +113,8 @@ def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
 
 @pytest.mark.slow
 def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
-    from taichi_drops import config, presets, sweep
+    from taichi_drops import config, presets
+    from taichi_drops import sweeps as sweep
 
     d = tmp_path / "cases" / sweep.case_name(20, 0, 1)
     base = ["--preset", "stretching", "--we", "20", "--x", "0", "--quality", "custom",
@@ -134,7 +137,7 @@ def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
 
 @pytest.mark.slow
 def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_changed(tmp_path):
-    from taichi_drops import sweep
+    from taichi_drops import sweeps as sweep
 
     out = tmp_path / "sw"
     base = [sys.executable, "-m", "taichi_drops", "sweep", "--we", "20,40", "--x", "0",

@@ -11,6 +11,7 @@ The results table (``results.csv``, ``results.json``) and the regime map (``regi
 from __future__ import annotations
 
 import csv
+import importlib.util
 import itertools
 import json
 import os
@@ -155,9 +156,13 @@ def run_cases(todo: list[dict], scheduler: str | None, workers: int, quiet: bool
                               f"({type(e).__name__}: {short(str(e), 80)}); expected"
                               " an address like tcp://host:8786") from None
     else:
+        # the scheduler's HTTP server (and the dashboard, where bokeh is installed) on a free
+        # local port: a fixed 8787 already taken made Dask warn on the terminal
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+                               dashboard_address="127.0.0.1:0")
         client = Client(cluster)
+        if importlib.util.find_spec("bokeh") is not None and not quiet:
+            print(f"sweep: Dask dashboard at {client.dashboard_link}", file=sys.stderr)
     failed = 0
     got: list[int] = []
     stop = Path(todo[0]["dir"]).parent.parent / STOP
