@@ -132,12 +132,13 @@ class LiveWindow:
     name = "live"
 
     def __init__(self, window, cfg, name: str, res, shots: Path,
-                 max_frames: int | None = None):
+                 max_frames: int | None = None, shown: bool = True):
         self.window, self.cfg, self.title, self.res = window, cfg, name, res
         self.canvas, self.gui = window.get_canvas(), window.get_gui()
         self.ui = dict(field=0, gas=0, paused=False, shot=0, msg="")
         self.params = dict(we=cfg.we, x=cfg.x, delta=cfg.delta)
         self.shots, self.max_frames = shots, max_frames
+        self.shown = shown  # an offscreen window has no events
         self.frames = 0
         self.restart = None
         self.view: LiveView | None = None
@@ -159,18 +160,15 @@ class LiveWindow:
         """Events, controls and one drawn frame of ``sim``'s state."""
         ui, window = self.ui, self.window
         want_restart = False
-        for e in window.get_events(ti.ui.PRESS):
+        for e in window.get_events(ti.ui.PRESS) if self.shown else ():
             if e.key == ti.ui.SPACE:
                 ui["paused"] = not ui["paused"]
             elif e.key == "f":
                 ui["field"] = (ui["field"] + 1) % len(FIELD_NAMES)
             elif e.key == "g":
                 ui["gas"] = (ui["gas"] + 1) % len(GAS)
-            elif e.key == "s":
-                path = self.shots / f"{self.title}-{ui['shot']:03d}.png"
-                window.save_image(str(path))
-                ui["shot"] += 1
-                ui["msg"] = f"saved {path}"
+            elif e.key == "s":  # saved once this frame is drawn (the buffer is blank before)
+                ui["save"] = True
             elif e.key == "r":
                 want_restart = True
             elif e.key == ti.ui.ESCAPE:
@@ -196,8 +194,18 @@ class LiveWindow:
             self.view = LiveView(sim.state, fitted_view(self.cfg.box, self.res))
         field = FIELD_NAMES[ui["field"]]
         self.view.draw(self.canvas, field, limits(self.cfg, field), GAS[ui["gas"]])
-        window.show()
+        if ui.pop("save", False):
+            ui["msg"] = f"saved {self.screenshot()}"
+        if self.shown:  # an offscreen window is read back instead (show() would crash it)
+            window.show()
         self.frames += 1
+
+    def screenshot(self) -> Path:
+        """The frame drawn so far (call after drawing, before ``show``) as the next PNG."""
+        path = self.shots / f"{self.title}-{self.ui['shot']:03d}.png"
+        self.window.save_image(str(path))
+        self.ui["shot"] += 1
+        return path
 
 
 def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
@@ -207,7 +215,7 @@ def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
     anything with ``sim``, ``outcome`` and ``run(after=...)``), drawn at each analysis instant;
     it stays on screen after the run ends until closed. Returns the number of frames drawn."""
     window = ti.ui.Window(f"taichi-drops: {name}", res, vsync=True, show_window=show_window)
-    live = LiveWindow(window, cfg, name, res, shots, max_frames)
+    live = LiveWindow(window, cfg, name, res, shots, max_frames, show_window)
     while live.open:
         job = new_run(live.cfg)
         live.restart, live.view = None, None

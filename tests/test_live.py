@@ -73,3 +73,32 @@ def test_without_a_display_it_says_so_and_writes_a_video(tmp_path, monkeypatch, 
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 0 and any("no live window: no display" in e for e in err)
     assert (out / "video.mp4").is_file()
+
+
+@needs_vulkan
+def test_screenshot_saves_what_is_drawn(tmp_path):
+    import imageio.v3 as iio
+    import taichi as ti
+
+    from taichi_drops import config
+
+    s = snapshot()
+    res = (640, 400)
+    st = _state(s)
+    cfg = config.make(case="collision", box=BOX)
+
+    class Sim:  # what the window reads of a simulation
+        state, t = st, 0.0
+
+    window = ti.ui.Window("t", res, show_window=False)
+    lw = live.LiveWindow(window, cfg, "shot", res, tmp_path, shown=False)
+    lw.ui["save"] = True
+    lw.frame(Sim())
+    window.destroy()
+    img = iio.imread(tmp_path / "shot-000.png")[..., :3]
+    assert img.shape[:2] == (res[1], res[0]) and img.std() > 10  # not a blank image
+    ref = live.offscreen_frame(st, live.fitted_view(BOX, res), "velocity", (0.0, 1.0), res)
+    keep = np.ones(img.shape[:2], bool)
+    keep[: int(0.35 * res[1]), : int(0.35 * res[0])] = False  # the controls panel
+    a, b = (img.min(2) < 200) & keep, (ref.min(2) < 200) & keep
+    assert (a & b).sum() / (a | b).sum() > 0.8
