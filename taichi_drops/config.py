@@ -303,8 +303,19 @@ KEYS = tuple(f.name for f in fields(Config))
 
 
 def make(base: Config | None = None, **overrides: Any) -> Config:
-    """A validated Config: ``base`` (default: the defaults) with ``overrides`` applied."""
+    """A validated Config: ``base`` (default: the defaults) with ``overrides`` applied. A
+    ``quality`` among the overrides brings its level's resolution, box and ASR setting
+    (:data:`QUALITY`) beneath the other overrides: ``make(quality="paper")`` is the paper's
+    box at D/40 with ASR."""
     base = base or Config()
+    if "quality" in overrides:
+        q = str(overrides["quality"])
+        delta = overrides.get("delta", base.delta)
+        try:
+            keys = quality_keys(q, float(delta)) if q in QUALITY else {}
+        except (TypeError, ValueError, ZeroDivisionError):
+            keys = {}  # the bad delta is reported below
+        overrides = {**keys, **overrides}
     clean = {}
     for k, v in overrides.items():
         key = k.replace("-", "_")

@@ -141,3 +141,15 @@ def test_quality_levels_and_precedence():
     # at least 10 particles per small diameter; explicit options win over the level
     assert presets.load("unequal-quarter").resolution == 40
     assert presets.load("stretching", quality="paper", resolution=30).resolution == 30
+
+
+def test_a_quality_level_brings_its_numbers_in_make():
+    p = config.make(quality="paper")
+    assert (p.resolution, tuple(p.box), p.asr) == (40, (30.0, 20.0), True)
+    d = config.make(quality="draft", delta=0.5)
+    assert (d.resolution, tuple(d.box), d.asr) == (20, (10.0, 6.0), False)
+    assert config.make(quality="draft", delta=0.25).resolution == 40  # 10 per small drop
+    assert config.make(quality="paper", resolution=30, box=(20, 10)).resolution == 30
+    assert config.make().resolution == 20 and not config.make().asr
+    with pytest.raises(ConfigError, match="quality"):
+        config.make(quality="best")
