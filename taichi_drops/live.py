@@ -88,7 +88,9 @@ class LiveView:
             if not liquid and gas == 0:
                 c = ti.f32(0.88) + ti.f32(0.12) * c  # faint: mostly white
             self.col[i] = c
-            r = 0.6 * ti.sqrt(P[i].m / P[i].rho) / (v0[3] - v0[2])  # 1.2 x spacing / 2
+            # disc diameter 1.45 spacings: a square lattice is covered without holes (its
+            # diagonal gaps close at sqrt(2) spacings; 1.2 left 3-6 % white inside the drops)
+            r = 0.725 * ti.sqrt(P[i].m / P[i].rho) / (v0[3] - v0[2])
             if liquid or gas != 1:
                 self.rad[i] = ti.cast(r, ti.f32)
 
@@ -181,7 +183,8 @@ class LiveWindow:
             want_restart |= w.button("restart with these values")
             w.text(f"t = {sim.t:.2f} D/U   {self.outcome}")
             w.text(f"{FIELD_NAMES[ui['field']]} ({FIELDS[FIELD_NAMES[ui['field']]][0]}),"
-                   f" gas {GAS[ui['gas']]}   [space f g s r]")
+                   f" gas {GAS[ui['gas']]}")
+            w.text("space pause | f field | g gas | s screenshot | r restart | esc quit")
             if ui["msg"]:
                 w.text(ui["msg"])
         if want_restart:
@@ -219,6 +222,8 @@ def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
     while live.open:
         job = new_run(live.cfg)
         live.restart, live.view = None, None
+        if live.ui["msg"].startswith("restarting"):
+            live.ui["msg"] = ""
 
         def frame(sim, job=job) -> None:
             live.outcome = job.outcome.outcome if job.outcome else ""
@@ -229,6 +234,9 @@ def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
         while live.open and live.restart is None:  # the run has ended: keep showing it
             live.frame(job.sim)
         if live.restart is not None:
-            live.cfg = live.restart
+            c = live.cfg = live.restart
+            live.ui["msg"] = (f"restarting: We {c.we:g}, x {c.x:g}, Delta {c.delta:g} "
+                              "(building the particles and kernels)...")
+            live.frame(job.sim)  # on screen while the new run is built
     window.destroy()
     return live.frames

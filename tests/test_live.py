@@ -102,3 +102,19 @@ def test_screenshot_saves_what_is_drawn(tmp_path):
     keep[: int(0.35 * res[1]), : int(0.35 * res[0])] = False  # the controls panel
     a, b = (img.min(2) < 200) & keep, (ref.min(2) < 200) & keep
     assert (a & b).sum() / (a | b).sum() > 0.8
+
+
+@needs_vulkan
+@pytest.mark.parametrize("res", [(640, 480), (1280, 720)])
+def test_particle_discs_leave_no_holes_inside_the_drops(res):
+    s = snapshot()
+    view = live.fitted_view(BOX, res)
+    img = live.offscreen_frame(_state(s), view, "velocity", (0.0, 1.0), res, gas="hide")
+    ys, xs = np.mgrid[0:res[1], 0:res[0]]
+    px = view[0] + (xs + 0.5) / res[0] * (view[1] - view[0])
+    py = view[3] - (ys + 0.5) / res[1] * (view[3] - view[2])
+    liq = s["phase"] == 1
+    for tag in (1, 2):
+        c = s["x"][liq & (s["tag"] == tag)].mean(0)
+        inside = (px - c[0]) ** 2 + (py - c[1]) ** 2 < 0.3**2  # well inside the drop
+        assert (img[inside].min(1) > 240).mean() < 0.005  # white: a hole between discs
