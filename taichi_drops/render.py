@@ -146,7 +146,7 @@ def _draw(ax, snap, field, clim, view, gas):
 
     cmap = colormap(field)
     v = values(snap, field)
-    d = 1.2 * np.sqrt(snap["m"] / snap["rho"])  # a little over the spacing: no gaps
+    d = 1.45 * np.sqrt(snap["m"] / snap["rho"])  # over sqrt(2) spacings: a lattice has no holes
     liq = snap["phase"] == 1
     norm = matplotlib.colors.Normalize(*clim)
     layers = [(~liq, 0.12 if gas == "faint" else 1.0), (liq, 1.0)]
@@ -185,7 +185,8 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
             ax.set_xticks([])
             ax.set_yticks([])
             if r == 0:
-                ax.set_title(f"t = {snap.get('t', 0.0):.2f}", fontsize=9)
+                ax.set_title(f"t = {snap.get('t', 0.0):.2f} D/U", fontsize=9)
+        _scale_bar(axes[r, 0], view)
         _colorbar(fig, field, norm, ax=list(axes[r]), fraction=0.02, pad=0.01)
     if title:
         fig.suptitle(title, fontsize=10)
@@ -193,6 +194,17 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
     img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)
     return img
+
+
+def _scale_bar(ax, view) -> None:
+    """A bar of one drop diameter (1 D, or 0.5 D in a small view) in the lower left corner."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    length = 1.0 if view[1] - view[0] >= 3.0 else 0.5
+    ax.add_artist(AnchoredSizeBar(ax.transData, length, f"{length:g} D", "lower left",
+                                  pad=0.3, borderpad=0.3, sep=2, frameon=False,
+                                  size_vertical=0.02 * (view[3] - view[2]), fontproperties=dict(
+                                      size=8)))
 
 
 def even(img: np.ndarray) -> np.ndarray:

@@ -105,6 +105,20 @@ def test_an_odd_mp4_size_is_padded_to_even(tmp_path):
     assert not [p for p in tmp_path.iterdir() if p.name != "odd.mp4"]  # nothing left beside it
 
 
+def test_strip_times_carry_units_and_a_scale_bar(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    titles, bars = [], []
+    real_title, real_add = matplotlib.axes.Axes.set_title, matplotlib.axes.Axes.add_artist
+    monkeypatch.setattr(matplotlib.axes.Axes, "set_title",
+                        lambda ax, t, *a, **k: (titles.append(t), real_title(ax, t, *a, **k))[1])
+    monkeypatch.setattr(matplotlib.axes.Axes, "add_artist",
+                        lambda ax, a: (bars.append(a), real_add(ax, a))[1])
+    render.render_run(fake_run(4), ["velocity"], tmp_path / "s.png", strip=2, size=(640, 300))
+    assert titles == ["t = 0.00 D/U", "t = 0.30 D/U"]
+    assert [b.txt_label.get_text() for b in bars if hasattr(b, "txt_label")] == ["1 D"]
+
+
 def test_strip_holds_n_frames(tmp_path):
     out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
                             size=(640, 300))
