@@ -118,6 +118,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="how to draw the gas (default faint)")
     rd.add_argument("--strip", type=int, default=0, metavar="N",
                     help="one PNG of N evenly spaced frames in a row, 2-20")
+    rd.add_argument("--arrows", action="store_true",
+                    help="draw the liquid velocity as arrows (1 U = 0.5 D, with a key)")
 
     sw = sub.add_parser("sweep", help="a resumable parameter sweep (dask.distributed) and its "
                         "regime map against Ashgriz-Poo")

@@ -161,7 +161,7 @@ def render(args: argparse.Namespace) -> int:
     writable(out)
     try:
         render_run(run, fields, out, fps=args.fps, size=size, clim=clim, gas=args.gas,
-                   strip=args.strip)
+                   strip=args.strip, arrows=args.arrows)
     except (KeyError, ValueError, TypeError, IndexError) as e:  # a malformed run file
         raise ConfigError(f"run: {run.path} is malformed ({type(e).__name__}: "
                           f"{config_mod.short(str(e), 80)})") from None

@@ -105,7 +105,7 @@ def frame(snap: dict[str, np.ndarray], field: str, clim: tuple[float, float],
 
 def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[float, float]],
            view, title: str = "", size=(960, 540), gas: str = "faint", dpi: int = 100,
-           boxes: list | None = None) -> np.ndarray:
+           boxes: list | None = None, arrows: bool = False) -> np.ndarray:
     """Side-by-side panels, one per (snapshot, field, colour limits), as one RGB image.
 
     ``boxes``, if a list, receives each panel's (column0, row0, column1, row1) pixel box of
@@ -121,7 +121,7 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     fig, axes = plt.subplots(1, len(fields), figsize=(w / dpi, h / dpi), dpi=dpi,
                              squeeze=False)
     for ax, snap, field, clim in zip(axes[0], snaps, fields, clims, strict=True):
-        norm = _draw(ax, snap, field, clim, view, gas)
+        norm = _draw(ax, snap, field, clim, view, gas, arrows)
         ax.set_xlabel("x  [D]")
         ax.set_ylabel("y  [D]")
         _colorbar(fig, field, norm, ax=ax, fraction=0.046, pad=0.03)
@@ -139,8 +139,9 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     return img
 
 
-def _draw(ax, snap, field, clim, view, gas):
-    """Discs of one snapshot on ``ax``; returns the colour normalisation."""
+def _draw(ax, snap, field, clim, view, gas, arrows: bool = False):
+    """Discs of one snapshot on ``ax`` (with ``arrows``, the liquid velocity on top); returns
+    the colour normalisation."""
     import matplotlib
     from matplotlib.collections import EllipseCollection
 
@@ -158,14 +159,35 @@ def _draw(ax, snap, field, clim, view, gas):
                                cmap=cmap, norm=norm, alpha=alpha, linewidths=0)
         ec.set_array(v[sel])
         ax.add_collection(ec)
+    if arrows:
+        _arrows(ax, snap, view)
     ax.set_xlim(view[0], view[1])
     ax.set_ylim(view[2], view[3])
     ax.set_aspect("equal")
     return norm
 
 
+def _arrows(ax, snap, view, per_side: int = 24) -> None:
+    """The liquid velocity as arrows, one per cell of a per_side grid over the view (the
+    particle nearest each cell centre), 1 U drawn as 0.5 D, with a key."""
+    liq = snap["phase"] == 1
+    x, u = snap["x"][liq], snap["u"][liq]
+    inside = (x[:, 0] > view[0]) & (x[:, 0] < view[1]) & (x[:, 1] > view[2]) & (x[:, 1] < view[3])
+    x, u = x[inside], u[inside]
+    if not len(x):
+        return
+    cell = (view[1] - view[0]) / per_side
+    key = np.floor((x - [view[0], view[2]]) / cell).astype(int)
+    _, first = np.unique(key[:, 0] * 100000 + key[:, 1], return_index=True)
+    q = ax.quiver(x[first, 0], x[first, 1], u[first, 0], u[first, 1], color="k", angles="xy",
+                  scale_units="xy", scale=2.0, width=0.004, zorder=5)
+    ax.quiverkey(q, 0.88, 0.06, 1.0, "1 U", labelpos="E", coordinates="axes",
+                 fontproperties=dict(size=7))
+
+
 def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title: str = "",
-                height: int = 300, gas: str = "faint", dpi: int = 100) -> np.ndarray:
+                height: int = 300, gas: str = "faint", dpi: int = 100,
+                arrows: bool = False) -> np.ndarray:
     """The snapshots side by side (one row per field, one colour bar per row), like the
     paper's figure strips."""
     import matplotlib
@@ -181,7 +203,7 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
     for r, (field, clim) in enumerate(zip(fields, clims, strict=True)):
         for c, snap in enumerate(snaps):
             ax = axes[r, c]
-            norm = _draw(ax, snap, field, clim, view, gas)
+            norm = _draw(ax, snap, field, clim, view, gas, arrows)
             ax.set_xticks([])
             ax.set_yticks([])
             if r == 0:
@@ -218,7 +240,7 @@ def even(img: np.ndarray) -> np.ndarray:
 
 def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 540),
                clim: tuple[float, float] | None = None, gas: str = "faint",
-               strip: int = 0, title: str | None = None) -> Path:
+               strip: int = 0, title: str | None = None, arrows: bool = False) -> Path:
     """A video (mp4 or gif by the suffix of ``out``) of every snapshot of ``run`` (an
     :class:`taichi_drops.io.Run`), one panel per field side by side; or with ``strip = N``
     one PNG of N evenly spaced frames in a row, like the paper's figures."""
@@ -240,14 +262,15 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
         if strip:
             pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
             imageio.imwrite(part, strip_image([snaps[k] for k in pick], fields, clims, view,
-                                              title, size[1], gas))
+                                              title, size[1], gas, arrows=arrows))
         else:
             kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
             if out.suffix == ".mp4":
                 kw["macro_block_size"] = 1
             with imageio.get_writer(part, **kw) as wr:
                 for s in snaps:
-                    img = panels([s] * len(fields), fields, clims, view, title, size, gas)
+                    img = panels([s] * len(fields), fields, clims, view, title, size, gas,
+                                 arrows=arrows)
                     wr.append_data(even(img) if out.suffix == ".mp4" else img)
         os.replace(part, out)
     finally:

@@ -119,6 +119,20 @@ def test_strip_times_carry_units_and_a_scale_bar(tmp_path, monkeypatch):
     assert [b.txt_label.get_text() for b in bars if hasattr(b, "txt_label")] == ["1 D"]
 
 
+def test_arrows_draw_the_liquid_velocity(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    got = []
+    real = matplotlib.axes.Axes.quiver
+    monkeypatch.setattr(matplotlib.axes.Axes, "quiver",
+                        lambda ax, *a, **k: (got.append(a), real(ax, *a, **k))[1])
+    plain = render.render_run(fake_run(3), ["velocity"], tmp_path / "a.png", strip=2)
+    assert not got
+    out = render.render_run(fake_run(3), ["velocity"], tmp_path / "b.png", strip=2, arrows=True)
+    assert len(got) == 2 and all(0 < len(a[0]) <= 24 * 24 for a in got)
+    assert not np.array_equal(iio.imread(plain), iio.imread(out))
+
+
 def test_strip_holds_n_frames(tmp_path):
     out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
                             size=(640, 300))
