@@ -107,7 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"{', '.join(FIELDS)}; comma-separated for side-by-side "
                     "panels (e.g. velocity,pressure); default velocity")
     rd.add_argument("-o", "--output", default=None,
-                    help="output file: .mp4, .gif, or .png with --strip (default: next to the "
+                    help="output file: .mp4, .gif, or .png / .pdf / .svg with --strip (default: "
+                    "next to the "
                     "run, movie-FIELD.mp4)")
     rd.add_argument("--fps", type=int, default=10, help="frames per second, 1-60 (default 10)")
     rd.add_argument("--size", default="960x540",
@@ -118,6 +119,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="how to draw the gas (default faint)")
     rd.add_argument("--strip", type=int, default=0, metavar="N",
                     help="one PNG of N evenly spaced frames in a row, 2-20")
+    rd.add_argument("--dpi", type=int, default=100,
+                    help="strips: dots per inch, 50-600 (default 100: --size's height in "
+                    "pixels; 300 gives three times the pixels); -o strip.pdf or .svg writes "
+                    "vector graphics")
     rd.add_argument("--arrows", action="store_true",
                     help="draw the liquid velocity as arrows (1 U = 0.5 D, with a key)")
 

@@ -142,6 +142,8 @@ def render(args: argparse.Namespace) -> int:
             assert len(clim) == 2 and clim[1] > clim[0]
         except (ValueError, AssertionError):
             raise ConfigError(f"clim: expected LO,HI with HI > LO, got {args.clim!r}") from None
+    if not 50 <= args.dpi <= 600:
+        raise ConfigError(f"dpi: must be in [50, 600], got {args.dpi}")
     if args.strip and not 2 <= args.strip <= 20:
         raise ConfigError(f"strip: must be in [2, 20], got {args.strip}")
     try:
@@ -155,13 +157,13 @@ def render(args: argparse.Namespace) -> int:
         raise ConfigError(f"run: {run.path} holds no snapshots")
     default = f"strip-{'-'.join(fields)}.png" if args.strip else f"movie-{'-'.join(fields)}.mp4"
     out = Path(args.output) if args.output else run.path.parent / default
-    allowed = (".png",) if args.strip else (".mp4", ".gif")
+    allowed = (".png", ".pdf", ".svg") if args.strip else (".mp4", ".gif")
     if out.suffix not in allowed:
         raise ConfigError(f"output: must end in {' or '.join(allowed)}, got {out.name!r}")
     writable(out)
     try:
         render_run(run, fields, out, fps=args.fps, size=size, clim=clim, gas=args.gas,
-                   strip=args.strip, arrows=args.arrows)
+                   strip=args.strip, arrows=args.arrows, dpi=args.dpi)
     except (KeyError, ValueError, TypeError, IndexError) as e:  # a malformed run file
         raise ConfigError(f"run: {run.path} is malformed ({type(e).__name__}: "
                           f"{config_mod.short(str(e), 80)})") from None

@@ -187,9 +187,10 @@ def _arrows(ax, snap, view, per_side: int = 24) -> None:
 
 def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title: str = "",
                 height: int = 300, gas: str = "faint", dpi: int = 100,
-                arrows: bool = False) -> np.ndarray:
+                arrows: bool = False, save: Path | None = None) -> np.ndarray | None:
     """The snapshots side by side (one row per field, one colour bar per row), like the
-    paper's figure strips."""
+    paper's figure strips: an RGB image, or with ``save`` the figure written there (its
+    suffix picks the format: .pdf and .svg are vector graphics)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,7 +199,8 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
     aspect = (view[1] - view[0]) / (view[3] - view[2])
     rows, cols = len(fields), len(snaps)
     w = (height - 45) * cols * aspect + 90  # titles take ~45 px of each row; the colour bar 90
-    fig, axes = plt.subplots(rows, cols, figsize=(w / dpi, height * rows / dpi), dpi=dpi,
+    # the layout is made for 100 dpi; ``dpi`` scales the pixels (300: three times as many)
+    fig, axes = plt.subplots(rows, cols, figsize=(w / 100, height * rows / 100), dpi=dpi,
                              squeeze=False, layout="constrained")
     for r, (field, clim) in enumerate(zip(fields, clims, strict=True)):
         for c, snap in enumerate(snaps):
@@ -212,6 +214,10 @@ def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title
         _colorbar(fig, field, norm, ax=list(axes[r]), fraction=0.02, pad=0.01)
     if title:
         fig.suptitle(title, fontsize=10)
+    if save is not None:
+        fig.savefig(save, format=Path(save).suffix[1:] or "png")
+        plt.close(fig)
+        return None
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)
@@ -240,7 +246,8 @@ def even(img: np.ndarray) -> np.ndarray:
 
 def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 540),
                clim: tuple[float, float] | None = None, gas: str = "faint",
-               strip: int = 0, title: str | None = None, arrows: bool = False) -> Path:
+               strip: int = 0, title: str | None = None, arrows: bool = False,
+               dpi: int = 100) -> Path:
     """A video (mp4 or gif by the suffix of ``out``) of every snapshot of ``run`` (an
     :class:`taichi_drops.io.Run`), one panel per field side by side; or with ``strip = N``
     one PNG of N evenly spaced frames in a row, like the paper's figures."""
@@ -261,8 +268,13 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
     try:
         if strip:
             pick = np.linspace(0, len(snaps) - 1, strip).round().astype(int)
-            imageio.imwrite(part, strip_image([snaps[k] for k in pick], fields, clims, view,
-                                              title, size[1], gas, arrows=arrows))
+            frames = [snaps[k] for k in pick]
+            if out.suffix in (".pdf", ".svg"):  # vector graphics straight from matplotlib
+                strip_image(frames, fields, clims, view, title, size[1], gas, dpi=dpi,
+                            arrows=arrows, save=part)
+            else:
+                imageio.imwrite(part, strip_image(frames, fields, clims, view, title, size[1],
+                                                  gas, dpi=dpi, arrows=arrows))
         else:
             kw = dict(fps=fps) if out.suffix == ".mp4" else dict(duration=1.0 / fps, loop=0)
             if out.suffix == ".mp4":

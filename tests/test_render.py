@@ -133,6 +133,17 @@ def test_arrows_draw_the_liquid_velocity(tmp_path, monkeypatch):
     assert not np.array_equal(iio.imread(plain), iio.imread(out))
 
 
+def test_strips_in_vector_formats_and_at_a_higher_dpi(tmp_path):
+    pdf = render.render_run(fake_run(4), ["velocity"], tmp_path / "s.pdf", strip=2)
+    svg = render.render_run(fake_run(4), ["velocity"], tmp_path / "s.svg", strip=2)
+    assert pdf.read_bytes().startswith(b"%PDF") and b"<svg" in svg.read_bytes()[:2000]
+    lo = iio.imread(render.render_run(fake_run(4), ["velocity"], tmp_path / "a.png", strip=2,
+                                      size=(640, 300)))
+    hi = iio.imread(render.render_run(fake_run(4), ["velocity"], tmp_path / "b.png", strip=2,
+                                      size=(640, 300), dpi=200))
+    assert hi.shape[0] == pytest.approx(2 * lo.shape[0], abs=2)
+
+
 def test_strip_holds_n_frames(tmp_path):
     out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
                             size=(640, 300))
