@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+import textwrap
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
@@ -118,15 +119,23 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
     if gas not in GAS_MODES:
         raise ValueError(f"gas: must be one of {', '.join(GAS_MODES)}, got {gas!r}")
     w, h = size
-    fig, axes = plt.subplots(1, len(fields), figsize=(w / dpi, h / dpi), dpi=dpi,
-                             squeeze=False)
+    rows, cols = layout(len(fields), (view[1] - view[0]) / (view[3] - view[2]), w / h)
+    if len(fields) > 1:  # several panels: fill each cell (less its colour bar and labels)
+        view = widened(view, 0.8 * (w / cols) / (h / rows))
+    fig, axes = plt.subplots(rows, cols, figsize=(w / dpi, h / dpi), dpi=dpi, squeeze=False)
+    axes = axes.reshape(1, -1)
     for ax, snap, field, clim in zip(axes[0], snaps, fields, clims, strict=True):
         norm = _draw(ax, snap, field, clim, view, gas, arrows)
         ax.set_xlabel("x  [D]")
         ax.set_ylabel("y  [D]")
         _colorbar(fig, field, norm, ax=ax, fraction=0.046, pad=0.03)
     t = snaps[0].get("t")
-    fig.suptitle(f"{title}   t = {t:.2f} D/U" if t is not None else title)
+    when = f"t = {t:.2f} D/U" if t is not None else ""
+    # smaller in small frames and wrapped to the width (a character is about 0.75 of the font
+    # size in pixels at 100 dpi), so the title and the time are never cut off
+    fs = min(12.0, max(7.0, w / 60))
+    text = textwrap.fill(title, max(16, int(w / (0.75 * fs)) - len(when) - 3)) if title else ""
+    fig.suptitle(f"{text}   {when}".strip(), fontsize=fs)
     fig.tight_layout()
     fig.canvas.draw()
     img = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
@@ -137,6 +146,28 @@ def panels(snaps: Sequence[dict], fields: Sequence[str], clims: Sequence[tuple[f
             boxes.append((b.x0, H - b.y1, b.x1, H - b.y0))
     plt.close(fig)
     return img
+
+
+def layout(n: int, panel_aspect: float, frame_aspect: float) -> tuple[int, int]:
+    """Rows and columns for ``n`` panels of width/height ``panel_aspect`` in a frame of
+    ``frame_aspect``: side by side or stacked, whichever covers more of the frame."""
+    def fill(rows: int, cols: int) -> float:
+        cell = frame_aspect * rows / cols  # a cell's width/height
+        return min(cell, panel_aspect) / max(cell, panel_aspect)
+
+    return (1, n) if fill(1, n) >= fill(n, 1) else (n, 1)
+
+
+def widened(view, aspect: float) -> tuple[float, float, float, float]:
+    """``view`` grown about its centre (never shrunk) to width/height ``aspect``, so a panel
+    of that shape is filled with the run rather than with white margins."""
+    x0, x1, y0, y1 = view
+    w, h = x1 - x0, y1 - y0
+    if w / h < aspect:
+        d = 0.5 * (aspect * h - w)
+        return x0 - d, x1 + d, y0, y1
+    d = 0.5 * (w / aspect - h)
+    return x0, x1, y0 - d, y1 + d
 
 
 def _draw(ax, snap, field, clim, view, gas, arrows: bool = False):

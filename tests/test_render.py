@@ -144,6 +144,19 @@ def test_strips_in_vector_formats_and_at_a_higher_dpi(tmp_path):
     assert hi.shape[0] == pytest.approx(2 * lo.shape[0], abs=2)
 
 
+def test_two_panels_fill_the_frame_and_long_titles_wrap():
+    s = snapshot()
+    view = render.liquid_view([s], BOX)
+    boxes = []
+    render.panels([s, s], ["velocity", "pressure"], [(0, 1), (-0.5, 0.5)], view,
+                  "a long description " * 6, (960, 540), boxes=boxes)
+    # stacked, each view widened to its cell: 38 % of the frame plotted (21 % side by side)
+    assert sum((b[2] - b[0]) * (b[3] - b[1]) for b in boxes) / (960 * 540) > 0.33
+    assert render.layout(2, 1.9, 16 / 9) == (2, 1) and render.layout(2, 1.0, 3.0) == (1, 2)
+    assert render.widened((0, 2, 0, 1), 4.0) == (-1.0, 3.0, 0, 1)
+    assert render.widened((0, 2, 0, 1), 1.0) == (0, 2, -0.5, 1.5)
+
+
 def test_strip_holds_n_frames(tmp_path):
     out = render.render_run(fake_run(9), ["velocity"], tmp_path / "s.png", strip=3,
                             size=(640, 300))
