@@ -42,8 +42,7 @@ def run(preset: str | None = None, out: str | Path | None = None, *, verbose: bo
 
     opts = {k: settings.pop(k, v) for k, v in RUN_OPTIONS.items()}
     opts["quiet"] = not verbose
-    cli_keys = ("we", "x", "delta", "re", "resolution", "t_end", "quality", "output_interval",
-                "checkpoint_interval")
+    cli_keys = commands.RUN_KEYS
     ns = argparse.Namespace(preset=preset, out=None if out is None else str(out), set=[],
                             asr=None, settings={k: v for k, v in settings.items()
                                                 if k not in cli_keys},

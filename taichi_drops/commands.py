@@ -44,13 +44,16 @@ def _overrides(args: argparse.Namespace) -> dict[str, str]:
     return over
 
 
+# config keys that `run` takes as options of their own (the rest come with --set)
+RUN_KEYS = ("we", "x", "delta", "re", "resolution", "t_end", "quality", "output_interval",
+            "checkpoint_interval")
+
+
 # ---------------------------------------------------------------------------------------------
 def run(args: argparse.Namespace) -> int:
     from . import presets
 
-    over = {k: getattr(args, k) for k in ("we", "x", "delta", "re", "resolution", "t_end",
-                                          "quality", "output_interval", "checkpoint_interval")
-            if getattr(args, k) is not None}
+    over = {k: getattr(args, k) for k in RUN_KEYS if getattr(args, k) is not None}
     over.update(_overrides(args))
     over.update(getattr(args, "settings", {}))  # typed config keys from the Python API
     preset, name = args.preset, Path(args.preset or "stretching").stem

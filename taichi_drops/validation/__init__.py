@@ -97,7 +97,3 @@ CASES: dict[str, Case] = {
                         "adaptive gas", ("resolution",)),
 }
 
-
-def registry() -> dict[str, Callable[..., list[Result]]]:
-    """Every case's function by name (imports the case modules, and Taichi)."""
-    return {name: c.load() for name, c in CASES.items()}
