@@ -103,11 +103,15 @@ class CollisionRun:
     outcome analysis; :meth:`run` takes the caller's callbacks (signals, progress, files)."""
 
     def __init__(self, cfg: Config, name: str = "", restore: tuple[dict, dict] | None = None,
-                 **sim_kw):
+                 reuse: Simulation | None = None, **sim_kw):
         """A new run, or with ``restore = (pool, meta)`` from :meth:`Simulation.checkpoint`
-        its continuation."""
+        its continuation. ``reuse``: a finished simulation whose pool and compiled kernels the
+        new run takes over where they fit (:meth:`Simulation.reset`), else a new one."""
         self.cfg, self.name = cfg, name
-        self.sim = Simulation(cfg, restore=restore, **sim_kw)
+        if reuse is not None and restore is None and reuse.reset(cfg):
+            self.sim = reuse
+        else:
+            self.sim = Simulation(cfg, restore=restore, **sim_kw)
         self.analysis = OutcomeAnalysis(cfg)
         self.analysis_cb = Callback(self.analysis, every=cfg.analysis_interval, at_end=True)
         self.sim.adopt([self.analysis_cb])

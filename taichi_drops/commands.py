@@ -85,8 +85,11 @@ def run(args: argparse.Namespace) -> int:
         if not reason:
             from .collision import CollisionRun
 
-            frames = live.run_live(cfg, name, lambda c: CollisionRun(c, name),
-                                   max_frames=args.max_steps, shots=Path("."))
+            def new_run(c, prev):
+                return CollisionRun(c, name, reuse=prev.sim if prev else None)
+
+            frames = live.run_live(cfg, name, new_run, max_frames=args.max_steps,
+                                   shots=Path("."))
             print(f"{name}: live window closed after {frames} frames")
             return 0
         args.video = args.video or "velocity"

@@ -214,14 +214,15 @@ class LiveWindow:
 def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
              max_frames: int | None = None, show_window: bool = True,
              shots: Path = Path(".")) -> int:
-    """The interactive window: ``new_run(cfg)`` makes the run (a :class:`CollisionRun` or
+    """The interactive window: ``new_run(cfg, previous)`` makes the run (a :class:`CollisionRun` or
     anything with ``sim``, ``outcome`` and ``run(after=...)``), drawn at each analysis instant;
     it stays on screen after the run ends until closed. Returns the number of frames drawn."""
     window = ti.ui.Window(f"taichi-drops: {name}", res, vsync=True, show_window=show_window)
     live = LiveWindow(window, cfg, name, res, shots, max_frames, show_window)
+    job = None
     while live.open:
-        job = new_run(live.cfg)
-        live.restart, live.view = None, None
+        job = new_run(live.cfg, job)  # a restart reuses the last run's kernels where it can
+        live.restart = None  # the view stays while the pool does (its kernel too)
         if live.ui["msg"].startswith("restarting"):
             live.ui["msg"] = ""
 
@@ -236,7 +237,7 @@ def run_live(cfg, name: str, new_run: Callable, res=(1280, 720),
         if live.restart is not None:
             c = live.cfg = live.restart
             live.ui["msg"] = (f"restarting: We {c.we:g}, x {c.x:g}, Delta {c.delta:g} "
-                              "(building the particles and kernels)...")
+                              "...")
             live.frame(job.sim)  # on screen while the new run is built
     window.destroy()
     return live.frames

@@ -11,6 +11,7 @@ lives in :mod:`taichi_drops.solver`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -58,10 +59,45 @@ class Simulation:
         self.state = ParticleState(cap)
         self.state.load(arrays)
         self._build()
-        self.asr_totals = dict(calls=0, split=0, merge=0, grown=0, wall_s=0.0)
         self.asr_audit: list[list[float]] | None = None  # set to [] to audit every ASR call
         if self.adapter is not None and restore is None:
             self.adapter.relax(relax_iterations)
+        self._zero_clock()
+        if restore is not None:
+            meta = restore[1]
+            self.state.next_pid[None] = int(meta["next_pid"])
+            for k in CLOCK:
+                setattr(self, k, type(getattr(self, k))(meta["clock"][k]))
+            self._last_asr_step = int(meta["clock"]["last_asr_step"])
+            self.asr_totals = dict(meta["asr_totals"])
+            self.last = dict(meta["last"])
+            self._pending = dict(meta["callbacks"])
+
+    # keys a run of new inputs may change and still reuse the compiled kernels (the solver takes
+    # them as runtime values: Solver.set_inputs); the live window's sliders set the first three
+    INPUTS = ("we", "x", "delta", "re", "oh", "description", "t_end")
+
+    def reset(self, cfg: Config, relax_iterations: int = 60) -> bool:
+        """Start a new run of ``cfg`` in this pool with the same kernels, if ``cfg`` differs
+        from the current config only in :attr:`INPUTS` and its particles fit; False (nothing
+        changed) otherwise. A restart of the live window takes seconds instead of a compile."""
+        same = dataclasses.replace(cfg, **{k: getattr(self.cfg, k) for k in self.INPUTS})
+        if same != self.cfg or (cfg.sigma > 0.0) != (self.cfg.sigma > 0.0):
+            return False
+        arrays = initial.particles(cfg)
+        if len(arrays["x"]) > self.state.capacity:
+            return False
+        self.cfg = cfg
+        self.state.load(arrays)
+        self.solver.set_inputs(cfg)
+        if self.adapter is not None:
+            self.adapter.cfg = cfg
+            self.adapter.relax(relax_iterations)
+        self._zero_clock()
+        return True
+
+    def _zero_clock(self) -> None:
+        self.asr_totals = dict(calls=0, split=0, merge=0, grown=0, wall_s=0.0)
         self.t = 0.0
         self.step = 0  # outer steps
         self.acoustic_steps = 0
@@ -73,15 +109,6 @@ class Simulation:
         self._running_since: float | None = None
         self._last_asr_step = -1
         self._pending: dict = {}  # callback states of a checkpoint, for the next run()
-        if restore is not None:
-            meta = restore[1]
-            self.state.next_pid[None] = int(meta["next_pid"])
-            for k in CLOCK:
-                setattr(self, k, type(getattr(self, k))(meta["clock"][k]))
-            self._last_asr_step = int(meta["clock"]["last_asr_step"])
-            self.asr_totals = dict(meta["asr_totals"])
-            self.last = dict(meta["last"])
-            self._pending = dict(meta["callbacks"])
 
     def _build(self) -> None:
         """Solver, totals and adapter for the current pool."""

@@ -36,9 +36,10 @@ class Solver:
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin,
                              variable_h=not self.uniform_h)
         self.c = cfg.c_sound
-        self.sigma = cfg.sigma
-        self.mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
-        self.mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
+        # the physical inputs that follow We, x and Delta are runtime values (sigma, mu_L,
+        # mu_G), so a run of new inputs on the same particle layout reuses the compiled kernels
+        self.inputs = ti.field(float, 3)
+        self.set_inputs(cfg)
         s0 = lattice_sum_table()
         self.s0 = ti.field(float, len(s0))
         self.s0.from_numpy(s0.astype(self.s0.to_numpy().dtype))
@@ -77,13 +78,23 @@ class Solver:
         self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
         self.stats = [ti.field(float, ()) for _ in range(8)]
 
+    def set_inputs(self, cfg: Config) -> None:
+        """Take sigma and the viscosities of ``cfg`` (its other keys must be the compiled ones:
+        :meth:`Simulation.reset` checks)."""
+        self.cfg = cfg
+        self.sigma = cfg.sigma
+        mu_l = cfg.mu_liquid if cfg.viscosity != "none" else 0.0
+        mu_g = cfg.mu_gas if cfg.viscosity != "none" else 0.0
+        for k, v in enumerate((self.sigma, mu_l, mu_g)):
+            self.inputs[k] = v
+
     # ------------------------------------------------------------------------------------
     # small helpers
     @ti.func
     def mu(self, i):
-        out = self.mu_g
+        out = self.inputs[2]
         if self.state.P[i].phase == LIQUID:
-            out = self.mu_l
+            out = self.inputs[1]
         return out
 
     @ti.func
@@ -252,7 +263,7 @@ class Solver:
                 if P[i].gmag > 0.0 and acc[5] > 0.0:
                     kappa = acc[4] / acc[5]
             P[i].aux = kappa
-            st = self.sigma * kappa / self.vol(i) * ti.Vector([acc[0], acc[1]])
+            st = self.inputs[0] * kappa / self.vol(i) * ti.Vector([acc[0], acc[1]])
             P[i].f = st + ti.Vector([acc[2], acc[3]])
         for i in range(self.state.n_active[None]):
             P[i].kappa = P[i].aux

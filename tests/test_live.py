@@ -118,3 +118,32 @@ def test_particle_discs_leave_no_holes_inside_the_drops(res):
         c = s["x"][liq & (s["tag"] == tag)].mean(0)
         inside = (px - c[0]) ** 2 + (py - c[1]) ** 2 < 0.3**2  # well inside the drop
         assert (img[inside].min(1) > 240).mean() < 0.005  # white: a hole between discs
+
+
+def test_a_restart_with_new_inputs_reuses_the_kernels_and_matches_a_fresh_run():
+    """The live window's restart: a run of new We, x, Delta in the old pool (same solver, so no
+    compile) takes the same steps as a run built from scratch."""
+    from taichi_drops import config
+    from taichi_drops.collision import CollisionRun
+
+    base = dict(resolution=10, box=(4.0, 3.0), t_end=0.05)
+    first = CollisionRun(config.make(we=20.0, x=0.0, delta=1.0, **base), "live")
+    first.run()
+    solver = first.sim.solver
+    new = config.make(we=40.0, x=0.4, delta=0.8, **base)
+    again = CollisionRun(new, "live", reuse=first.sim)
+    assert again.sim.solver is solver and again.sim.t == 0.0
+    again.run()
+    fresh = CollisionRun(new, "live")
+    fresh.run()
+    a, b = again.sim.snapshot(), fresh.sim.snapshot()
+    assert again.sim.step == fresh.sim.step > 0
+    ia, ib = np.argsort(a["pid"]), np.argsort(b["pid"])
+    np.testing.assert_array_equal(a["phase"][ia], b["phase"][ib])
+    for k in ("x", "u", "rho", "p"):  # the same to round-off (threaded sums: 1e-16 a step)
+        np.testing.assert_allclose(a[k][ia], b[k][ib], rtol=0, atol=1e-11, err_msg=k)
+    assert again.summary()["inputs"]["we"] == 40.0
+    # another layout (a different resolution) cannot reuse the pool: a new simulation
+    other = CollisionRun(config.make(we=40.0, x=0.4, delta=0.8, **{**base, "resolution": 12}),
+                         "live", reuse=again.sim)
+    assert other.sim is not again.sim
