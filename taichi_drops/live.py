@@ -24,6 +24,7 @@ from .schedule import Callback
 from .state import LIQUID, ParticleState
 
 FIELD_NAMES = tuple(FIELDS)  # velocity, pressure, phase, drop
+BAR, BAR_X, BAR_Y = 32, (0.965, 0.98), (0.15, 0.65)  # colour bar: quads, x and y in the frame
 GAS = ("faint", "hide", "show")
 
 
@@ -62,6 +63,19 @@ class LiveView:
         self.luts.from_numpy(table)
         self.extent = tuple(float(v) for v in view)
         self.view = ti.Vector(list(self.extent))
+        # the colour bar: a column of BAR quads at the right edge, coloured on the host
+        k = np.arange(BAR + 1) / BAR
+        y = BAR_Y[0] + (BAR_Y[1] - BAR_Y[0]) * k
+        self.bar_pos = ti.Vector.field(2, ti.f32, 2 * (BAR + 1))
+        self.bar_pos.from_numpy(np.stack([np.c_[np.full_like(y, BAR_X[0]), y],
+                                          np.c_[np.full_like(y, BAR_X[1]), y]], 1)
+                                .reshape(-1, 2).astype(np.float32))
+        self.bar_col = ti.Vector.field(3, ti.f32, 2 * (BAR + 1))
+        q = 2 * np.arange(BAR)[:, None] + np.array([0, 1, 2, 1, 3, 2])
+        self.bar_idx = ti.field(ti.i32, 6 * BAR)
+        self.bar_idx.from_numpy(q.ravel().astype(np.int32))
+        self.bar_tables = {f: np.repeat(colormap(f)(k)[:, :3], 2, 0).astype(np.float32)
+                           for f in FIELD_NAMES if f not in CATEGORIES}
 
     @ti.kernel
     def fill(self, field: ti.i32, lo: ti.f32, hi: ti.f32, gas: ti.i32):
@@ -99,6 +113,21 @@ class LiveView:
         canvas.set_background_color((1.0, 1.0, 1.0))
         canvas.circles(self.pos, radius=0.002, per_vertex_color=self.col,
                        per_vertex_radius=self.rad)
+        if field in self.bar_tables:
+            self.bar_col.from_numpy(self.bar_tables[field])
+            canvas.triangles(self.bar_pos, per_vertex_color=self.bar_col, indices=self.bar_idx)
+
+
+def colour_bar_labels(gui, field: str, clim: tuple[float, float], res: tuple[int, int]) -> None:
+    """The colour bar's quantity with its units and the values at its ends, in a box to its
+    left (sized in pixels: GGUI's text does not scale with the window)."""
+    if field in CATEGORIES:
+        return
+    w, h = 130 / res[0], 84 / res[1]
+    with gui.sub_window("colour scale", BAR_X[0] - w - 0.005, 1.0 - BAR_Y[1], w, h) as g:
+        g.text(FIELDS[field][0])
+        g.text(f"top    {clim[1]:.3g}")
+        g.text(f"bottom {clim[0]:.3g}")
 
 
 def fitted_view(box: tuple[float, float], res: tuple[int, int], centre=None, height=None):
@@ -175,7 +204,9 @@ class LiveWindow:
                 want_restart = True
             elif e.key == ti.ui.ESCAPE:
                 window.running = False
-        with self.gui.sub_window("controls", 0.01, 0.01, 0.3, 0.3) as w:
+        # sized in pixels (GGUI's widgets and text do not scale with the window)
+        with self.gui.sub_window("controls", 0.01, 0.01, min(0.6, 320 / self.res[0]),
+                                 min(0.6, 205 / self.res[1])) as w:
             p = self.params
             p["we"] = w.slider_float("We", p["we"], 1.0, 150.0)
             p["x"] = w.slider_float("x", p["x"], 0.0, 0.95)
@@ -184,7 +215,8 @@ class LiveWindow:
             w.text(f"t = {sim.t:.2f} D/U   {self.outcome}")
             w.text(f"{FIELD_NAMES[ui['field']]} ({FIELDS[FIELD_NAMES[ui['field']]][0]}),"
                    f" gas {GAS[ui['gas']]}")
-            w.text("space pause | f field | g gas | s screenshot | r restart | esc quit")
+            w.text("space pause | f field | g gas")
+            w.text("s screenshot | r restart | esc quit")
             if ui["msg"]:
                 w.text(ui["msg"])
         if want_restart:
@@ -196,7 +228,9 @@ class LiveWindow:
         if self.view is None or self.view.state is not sim.state:  # a new run, or it grew
             self.view = LiveView(sim.state, fitted_view(self.cfg.box, self.res))
         field = FIELD_NAMES[ui["field"]]
-        self.view.draw(self.canvas, field, limits(self.cfg, field), GAS[ui["gas"]])
+        clim = limits(self.cfg, field)
+        self.view.draw(self.canvas, field, clim, GAS[ui["gas"]])
+        colour_bar_labels(self.gui, field, clim, self.res)
         if ui.pop("save", False):
             ui["msg"] = f"saved {self.screenshot()}"
         if self.shown:  # an offscreen window is read back instead (show() would crash it)
@@ -204,7 +238,8 @@ class LiveWindow:
         self.frames += 1
 
     def screenshot(self) -> Path:
-        """The frame drawn so far (call after drawing, before ``show``) as the next PNG."""
+        """The frame drawn so far (call after drawing, before ``show``) as the next PNG: the
+        particles and the colour bar; GGUI leaves its text panels out of saved images."""
         path = self.shots / f"{self.title}-{self.ui['shot']:03d}.png"
         self.window.save_image(str(path))
         self.ui["shot"] += 1
