@@ -143,6 +143,10 @@ class Config:
                               "tangential (normal component removed), or liquid-tangential "
                               "(tangential for the liquid, full for the gas)",
                               choices=("full", "tangential", "liquid-tangential"))
+    initial_pressure: str = _f("laplace", "the liquid's pressure at t = 0: laplace (each drop "
+                               "at its equilibrium sigma / R, the density raised to match "
+                               "through the equation of state) or zero (the default to "
+                               "2026-12-17)", choices=("laplace", "zero"))
     tensile_control: float = _f(0.0, "artificial-stress coefficient eps against the tensile "
                                 "instability in liquid pairs under negative pressure (Monaghan "
                                 "2000: 0.2; 0: off)", 0.0, 2.0)

@@ -105,7 +105,7 @@ def gas_bands(cfg: Config, fine_gas: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def particles(cfg: Config) -> dict[str, np.ndarray]:
-    """Arrays for :meth:`ParticleState.load`: x, u, m, rho, rho0, h, phase, tag.
+    """Arrays for :meth:`ParticleState.load`: x, u, m, rho, rho0, p, h, phase, tag.
 
     With adaptive resolution the gas is laid out at the band spacing (:func:`gas_bands`)."""
     dx = cfg.dx
@@ -137,6 +137,14 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
         u[tag == 2, 0] = -m1 / (m1 + m2)
     rho0 = np.where(phase == LIQUID, 1.0, cfg.rho_gas)
     m = rho0 * dx * dx
+    p = np.zeros(n)
+    if cfg.case in ("collision", "drop") and cfg.initial_pressure == "laplace":
+        # each drop at rest in its frame holds the Laplace pressure sigma / R (2D) over the
+        # gas at 0: starting there, the CSF does not ring the drop's breathing mode, and the
+        # first snapshot shows the pressure the run will have
+        for k, (_, r, _) in enumerate(drop_centres(cfg), start=1):
+            p[tag == k] = cfg.sigma / r
+    rho = rho0 + p / cfg.c_sound**2  # the linear equation of state, inverted
     if cfg.asr:
         liq = phase == LIQUID
         gx_, gm_ = gas_bands(cfg, x[~liq])
@@ -144,6 +152,8 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
         x = np.concatenate([x[liq], gx_])
         u = np.concatenate([u[liq], np.zeros((ng, 2))])
         m = np.concatenate([m[liq], gm_])
+        p = np.concatenate([p[liq], np.zeros(ng)])
+        rho = np.concatenate([rho[liq], np.full(ng, cfg.rho_gas)])
         rho0 = np.concatenate([rho0[liq], np.full(ng, cfg.rho_gas)])
         phase = np.concatenate([phase[liq], np.full(ng, GAS, dtype=np.int32)])
         tag = np.concatenate([tag[liq], np.zeros(ng, dtype=np.int32)])
@@ -151,4 +161,4 @@ def particles(cfg: Config) -> dict[str, np.ndarray]:
         h = cfg.h_factor * np.sqrt(m / rho0)
     else:
         h = np.full(n, cfg.h)
-    return dict(x=x, u=u, m=m, rho=rho0.copy(), rho0=rho0, h=h, phase=phase, tag=tag)
+    return dict(x=x, u=u, m=m, rho=rho, rho0=rho0, p=p, h=h, phase=phase, tag=tag)
