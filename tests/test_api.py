@@ -24,3 +24,17 @@ def test_bad_input_is_a_config_error_with_the_cli_message(tmp_path):
     with pytest.raises(td.ConfigError, match="unknown"):
         td.run("stretching", out=tmp_path / "b", no_such_key=1)
     assert not (tmp_path / "b").exists()
+
+
+def test_sweep_from_python_writes_the_map_and_returns_its_scores(tmp_path):
+    pytest.importorskip("dask.distributed")
+    res = td.sweep(tmp_path / "sw", we=[20], x=[0.0, 0.6], quality="custom", t_end=0.1,
+                   workers=2, resolution=8, gap=0.4)
+    m = res["1"]
+    assert m["cases"] == 2 and (tmp_path / "sw" / m["file"]).is_file()
+    assert set(m["agreement"]) == {"plain", "rescaled", "vof", "vof_cases"}
+    again = td.sweep(tmp_path / "sw", we=[20], x=[0.0, 0.6], quality="custom", t_end=0.1,
+                     workers=1, resolution=8, gap=0.4)  # finished cases are not rerun
+    assert again == res
+    with pytest.raises(td.ConfigError, match="we"):
+        td.sweep(tmp_path / "bad", we=[-1], x=[0.0])
