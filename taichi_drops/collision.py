@@ -191,5 +191,8 @@ class CollisionRun:
             gap_pressure_max=self._gap_before_contact(),
             outer_steps=sim.step, acoustic_steps=sim.acoustic_steps, t=sim.t,
             particles=sim.n, wall_s=sim.wall, wall_s_solver=sim.wall_steps,
+            timings=dict(setup_s=sim.wall_setup, steps_s=sim.wall_steps,
+                         first_step_s=sim.wall_first_step,
+                         callbacks_s=dict(sorted(sim.wall_callbacks.items()))),
             particle_steps_per_s=sim.particle_steps_per_s,
             stop_reason=self.stop_reason, error=self.error)

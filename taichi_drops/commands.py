@@ -286,6 +286,7 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     from .driver import SIGNAL_STATUS, stop_on_signals
 
     status = 0
+    t_start = time.perf_counter()
     with stop_on_signals(folder=out) as check:
         try:
             _run_with_progress(job, getattr(args, "max_steps", None), args.quiet, check,
@@ -302,6 +303,7 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     elif status == 0:
         files.checkpoint()
     files.finish(summary)
+    t_pictures = time.perf_counter()
     if not status and (getattr(args, "video", None) or args.picture):
         from . import io
         from .render import render_run
@@ -320,10 +322,24 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
     print(f"{job.name}: {summary['outcome']}{sat} at t = {job.sim.t:.3f} D/U "
           f"({summary['stop_reason']}); {summary['wall_s']:.0f} s, "
           f"{summary['particle_steps_per_s']:.3g} particle-steps/s; results in {out}/")
+    if not args.quiet:
+        print(time_line(summary["timings"], t_pictures - t_start,
+                        time.perf_counter() - t_pictures))
     if job.error:
         print(f"taichi-drops: {job.error}; the last good checkpoint is kept", file=sys.stderr)
         return 1
     return 0
+
+
+def time_line(t: dict, loop_s: float, pictures_s: float) -> str:
+    """Where a run's time went, from summary.json's ``timings`` and the two host phases."""
+    cb = t["callbacks_s"]
+    named = ", ".join(f"{k} {v:.1f}" for k, v in sorted(cb.items(), key=lambda kv: -kv[1])
+                      if v >= 0.05)
+    first = t["first_step_s"] or 0.0
+    return (f"time [s]: setup {t['setup_s']:.1f}; outer steps {t['steps_s']:.1f} (the first "
+            f"{first:.1f}, with the kernels' compile); callbacks: {named}; this process's run "
+            f"loop and files {loop_s:.1f}; pictures {pictures_s:.1f}")
 
 
 def _run_with_progress(job, max_steps: int | None, quiet: bool, check, files) -> None:

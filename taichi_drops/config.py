@@ -57,7 +57,8 @@ class Config:
     mu_ratio: float = _f(1.8e-5 / 1.0e-3, "gas/liquid viscosity ratio (water/air)", 0.0, 1e3,
                          lo_open=True)
     gap: float = _f(0.3, "initial gap between the drops' surfaces [D]", 0.0, 10.0)
-    box: tuple[float, float] = _f((8.0, 5.0), "periodic box size (Lx, Ly) [D]")
+    box: tuple[float, float] = _f((10.0, 6.0), "periodic box size (Lx, Ly) [D]; the draft "
+                                  "box (config.QUALITY)")
     sheet: tuple[float, float] = _f((2.4, 0.1), "case=sheet: length along x and thickness "
                                     "across of the sheet, centred in the box [D]")
     drop_velocity: tuple[float, float] = _f((0.0, 0.0), "case=drop: drop velocity [U]")

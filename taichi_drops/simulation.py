@@ -48,6 +48,7 @@ class Simulation:
                  restore: tuple[dict[str, np.ndarray], dict] | None = None):
         """A new run of ``cfg``, or with ``restore = (pool, meta)`` (see :meth:`checkpoint`)
         the continuation of one, bit for bit."""
+        t_setup = time.perf_counter()
         self.cfg = cfg
         arrays = initial.particles(cfg) if restore is None else restore[0]
         n = len(arrays["x"])
@@ -72,6 +73,10 @@ class Simulation:
             self.asr_totals = dict(meta["asr_totals"])
             self.last = dict(meta["last"])
             self._pending = dict(meta["callbacks"])
+            self.wall_callbacks = dict(meta.get("wall_callbacks", {}))
+        # where the time goes (summary.json "timings"): building the run, the first outer step
+        # of this process (it compiles the step's kernels) and each callback's share of wall
+        self.wall_setup = time.perf_counter() - t_setup
 
     # keys a run of new inputs may change and still reuse the compiled kernels (the solver takes
     # them as runtime values: Solver.set_inputs); the live window's sliders set the first three
@@ -109,6 +114,8 @@ class Simulation:
         self._running_since: float | None = None
         self._last_asr_step = -1
         self._pending: dict = {}  # callback states of a checkpoint, for the next run()
+        self.wall_callbacks: dict[str, float] = {}  # wall time in each callback [s]
+        self.wall_first_step: float | None = None
 
     def _build(self) -> None:
         """Solver, totals and adapter for the current pool."""
@@ -127,6 +134,7 @@ class Simulation:
         states = dict(self._pending)
         states.update({c.name: c.state_dict() for c in callbacks})
         meta = dict(clock=clock, asr_totals=self.asr_totals, last=self.last,
+                    wall_callbacks=self.wall_callbacks,
                     capacity=self.state.capacity, next_pid=int(self.state.next_pid[None]),
                     callbacks=states)
         return self.snapshot(), meta
@@ -159,13 +167,13 @@ class Simulation:
             while True:
                 for c in callbacks:
                     if c.due(self.t, self.step):
-                        c(self)
+                        self._call(c)
                 if self.stop_reason:
                     break
                 if self.t >= t_end - EPS:
                     for c in callbacks:
                         if c.at_end and c.last_t < self.t:
-                            c(self)
+                            self._call(c)
                     self.stop_reason = self.stop_reason or "t_end reached"
                     break
                 if max_steps is not None and self.step - start >= max_steps:
@@ -176,6 +184,14 @@ class Simulation:
             self.wall += time.perf_counter() - self._running_since
             self._running_since = None
         return self.stop_reason
+
+    def _call(self, c: Callback) -> None:
+        t0 = time.perf_counter()
+        try:
+            c(self)
+        finally:
+            self.wall_callbacks[c.name] = self.wall_callbacks.get(c.name, 0.0) + \
+                time.perf_counter() - t0
 
     def _outer_step(self, Dt_max: float) -> None:
         """Adapt on schedule, then one outer step of at most ``Dt_max``."""
@@ -196,7 +212,10 @@ class Simulation:
         self.acoustic_steps += n
         self.particle_steps += n * self.n
         self.last = dict(Dt=Dt, dt=dt, n_acoustic=n, **timestep.binding(lim), **stats)
-        self.wall_steps += time.perf_counter() - t0
+        took = time.perf_counter() - t0
+        self.wall_steps += took
+        if self.wall_first_step is None:
+            self.wall_first_step = took
 
     def _check(self, info: dict[str, float]) -> None:
         """Stop before the step on an unphysical state: the message names time, step, quantity

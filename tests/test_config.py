@@ -151,5 +151,7 @@ def test_a_quality_level_brings_its_numbers_in_make():
     assert config.make(quality="draft", delta=0.25).resolution == 40  # 10 per small drop
     assert config.make(quality="paper", resolution=30, box=(20, 10)).resolution == 30
     assert config.make().resolution == 20 and not config.make().asr
+    plain = config.make()  # the defaults are the draft level (one default box)
+    assert {k: getattr(plain, k) for k in config.QUALITY["draft"]} == config.QUALITY["draft"]
     with pytest.raises(ConfigError, match="quality"):
         config.make(quality="best")

@@ -143,7 +143,8 @@ def test_a_restart_with_new_inputs_reuses_the_kernels_and_matches_a_fresh_run():
     for k in ("x", "u", "rho", "p"):  # the same to round-off (threaded sums: 1e-16 a step)
         np.testing.assert_allclose(a[k][ia], b[k][ib], rtol=0, atol=1e-11, err_msg=k)
     assert again.summary()["inputs"]["we"] == 40.0
-    # another layout (a different resolution) cannot reuse the pool: a new simulation
-    other = CollisionRun(config.make(we=40.0, x=0.4, delta=0.8, **{**base, "resolution": 12}),
-                         "live", reuse=again.sim)
-    assert other.sim is not again.sim
+    # another layout (a different resolution) cannot reuse the pool: refused, nothing changed
+    before = again.sim.snapshot()
+    assert not again.sim.reset(config.make(we=40.0, x=0.4, delta=0.8,
+                                           **{**base, "resolution": 12}))
+    assert again.sim.t > 0 and np.array_equal(again.sim.snapshot()["x"], before["x"])

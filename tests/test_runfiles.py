@@ -47,6 +47,15 @@ def test_round_trip_hdf5_xdmf_and_reader(tmp_path):
     liquid = snaps[-1]["phase"] == 1
     assert (snaps[-1]["fragment"][liquid] >= 0).all()
     assert (snaps[-1]["fragment"][~liquid] == -1).all()
+    # the first snapshot holds the drops' Laplace pressure sigma / R (R = 0.5), the gas 0
+    p0, ph0 = snaps[0]["p"], snaps[0]["phase"]
+    np.testing.assert_allclose(p0[ph0 == 1], 2.0 / 53.0, rtol=1e-9)
+    assert (p0[ph0 == 0] == 0).all()
+    # where the time went: the steps and every callback inside the run's wall time
+    t = run.summary["timings"]
+    assert 0 < t["first_step_s"] <= t["steps_s"] < run.summary["wall_s"]
+    assert {"outcome", "files"} <= set(t["callbacks_s"])
+    assert t["steps_s"] + sum(t["callbacks_s"].values()) <= run.summary["wall_s"] * 1.01
 
 
 @pytest.mark.slow
