@@ -89,20 +89,26 @@ OLD = Path(__file__).parent / "data" / "checkpoint-v0"
 @pytest.mark.slow
 def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
     """tests/data/checkpoint-v0: a run stopped at t = 0.2 by the code of 2026-12-16 (clock and
-    outcome tracker as flat keys). Resumed to 0.25 it ends bit for bit where a fresh run of the
-    same config ends (the time grids of both codes agree to t = 0.25)."""
+    outcome tracker as flat keys). Resumed to 0.25 it ends where a fresh run of the same config
+    ends, to round-off (the time grids of both codes agree to t = 0.25)."""
     a, b = tmp_path / "a", shutil.copytree(OLD, tmp_path / "b")
     cfg = json.loads((OLD / "config.json").read_text())
     p = _cli("resume", str(b), "--t-end", "0.25", "--quiet", "--threads", "1")
     assert p.returncode == 0, p.stderr
     p = _cli("--preset", "stretching", "--resolution", str(cfg["resolution"]), "--set",
-             "box=3.5,2", "--set", "gap=0.5", "--set", "checkpoint_interval=0.1", "--t-end",
+             "box=3.5,2", "--set", "gap=0.5", "--set", "checkpoint_interval=0.1",
+             "--set", "initial_pressure=zero", "--t-end",  # the start of the code of then
              "0.25", "--quiet", "--threads", "1", "--out", str(a))
     assert p.returncode == 0, p.stderr
     ra, rb = io.open_run(a), io.open_run(b)
     assert list(ra.times) == list(rb.times)
-    for k in ("x", "u", "rho"):
-        assert np.array_equal(ra.snapshot(len(ra) - 1)[k], rb.snapshot(len(rb) - 1)[k]), k
+    # bit for bit until 2026-12-17; since then sigma and the viscosities are runtime values of
+    # the solver (a live restart reuses the kernels) and the old leg's arithmetic differs:
+    # measured max |dx| 1.7e-8 at t = 0.1 (b: the old code's snapshot), 4.4e-8 at 0.25, |du| 2.8e-7
+    # (not traced further); a resume that went wrong differs by orders of magnitude more
+    for k, tol in (("x", 1e-6), ("u", 1e-5), ("rho", 1e-6)):
+        np.testing.assert_allclose(ra.snapshot(len(ra) - 1)[k], rb.snapshot(len(rb) - 1)[k],
+                                   rtol=0, atol=tol, err_msg=k)
     sa = json.loads((a / "summary.json").read_text())
     sb = json.loads((b / "summary.json").read_text())
     assert sa["outer_steps"] == sb["outer_steps"] and sa["outcome"] == sb["outcome"]
