@@ -59,10 +59,16 @@ def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path
     assert rc == 2 and len(err) == 1, err
     assert "another taichi-drops process" in err[0] and f"pid {proc.pid}" in err[0]
     assert (out / "checkpoint.h5").exists()  # the first run's files are still there
+    t0 = time.time()  # the first run goes on writing: its next checkpoint replaces the file
+    while (out / "checkpoint.h5").stat().st_ino == ckpt:
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < 300
+        time.sleep(0.5)
+    # a signal then stops it with SIGTERM's status, at a step boundary (checkpoint written) or,
+    # if a step outlasts the grace time (a kernel compiling on a slow machine), at once
     proc.send_signal(signal.SIGTERM)
     _, e = proc.communicate(timeout=120)
     assert proc.returncode == 143, e
-    assert (out / "checkpoint.h5").stat().st_ino != ckpt  # the first run went on writing
     assert len(_readable(out)) >= 2
 
 
