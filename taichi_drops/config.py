@@ -382,6 +382,20 @@ def parse_set(items: list[str]) -> dict[str, str]:
     return out
 
 
+# Keys added with a default that changes the physics: a config saved before a key existed ran
+# with the value here, not with today's default (initial_pressure came on 2026-12-17; the old
+# start had no pressure in the drops).
+ADDED_SINCE: dict[str, Any] = {"initial_pressure": "zero"}
+
+
+def saved(stored: dict[str, Any], **overrides: Any) -> Config:
+    """The config a stored run (config.json, a checkpoint's or run.h5's copy) ran with: keys it
+    lacks take the value they had before they existed (:data:`ADDED_SINCE`), others their
+    defaults; ``overrides`` (e.g. a new t_end) come last."""
+    return make(**{**{k: v for k, v in ADDED_SINCE.items() if k not in stored}, **stored,
+                   **overrides})
+
+
 def to_dict(cfg: Config) -> dict[str, Any]:
     return {f.name: getattr(cfg, f.name) for f in fields(cfg)}
 

@@ -128,7 +128,7 @@ def upgrade_meta(meta: dict) -> dict:
     if "clock" in meta or "collision" not in meta or "config" not in meta:
         return meta
     try:
-        cfg = config_mod.make(**meta["config"])
+        cfg = config_mod.saved(meta["config"])
         c, tr = meta["collision"], dict(meta["collision"]["tracker"])
         rows = c["rows"]
         t = float(meta["t"])
@@ -189,10 +189,10 @@ def load_checkpoint(out: Path, max_memory_gib: float | None = None, fp: int = 64
         raise ConfigError(f"checkpoint: {path}: field {bad[0]!r} has shape "
                           f"{pool[bad[0]].shape}, expected {shape[bad[0]]}")
     try:
-        cfg = config_mod.make(**{**meta["config"], **overrides})
-        ckpt = config_mod.to_dict(config_mod.make(**meta["config"]))
-        folder = config_mod.to_dict(config_mod.make(
-            **json.loads((out / "config.json").read_text())))
+        cfg = config_mod.saved(meta["config"], **overrides)
+        ckpt = config_mod.to_dict(config_mod.saved(meta["config"]))
+        folder = config_mod.to_dict(config_mod.saved(
+            json.loads((out / "config.json").read_text())))
     except OSError as e:
         raise ConfigError(f"resume: cannot read {out / 'config.json'} ({e.strerror})") from None
     except (ValueError, TypeError) as e:  # ConfigError is a ValueError

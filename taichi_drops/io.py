@@ -336,12 +336,12 @@ class FolderLock:
 
 
 def holds_run(out: Path, cfg_dict: dict) -> bool:
-    """``out/config.json`` is this config. The stored one is read through ``config.make``,
-    so keys added since it was written take their defaults."""
+    """``out/config.json`` is this config. The stored one is read through ``config.saved``,
+    so keys added since it was written take the values it ran with."""
     from . import config
 
     try:
-        old = config.to_dict(config.make(**json.loads((out / "config.json").read_text())))
+        old = config.to_dict(config.saved(json.loads((out / "config.json").read_text())))
     except (OSError, ValueError):  # ConfigError is a ValueError
         return False
     return json.loads(json.dumps(old)) == json.loads(json.dumps(cfg_dict))

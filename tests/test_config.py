@@ -155,3 +155,16 @@ def test_a_quality_level_brings_its_numbers_in_make():
     assert {k: getattr(plain, k) for k in config.QUALITY["draft"]} == config.QUALITY["draft"]
     with pytest.raises(ConfigError, match="quality"):
         config.make(quality="best")
+
+
+def test_a_saved_config_reads_as_it_ran():
+    """A config.json written before initial_pressure existed ran from zero pressure in the drops;
+    today's default (laplace) applies only to new runs. Keys it has are kept."""
+    old = config.to_dict(config.make())
+    del old["initial_pressure"]
+    assert config.make(**old).initial_pressure == "laplace"
+    assert config.saved(old).initial_pressure == "zero"
+    assert config.saved({**old, "initial_pressure": "laplace"}).initial_pressure == "laplace"
+    assert config.saved(old, t_end=3.0).t_end == 3.0
+    with pytest.raises(ConfigError, match="initial_pressure"):
+        config.saved({**old, "initial_pressure": "high"})

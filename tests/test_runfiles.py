@@ -112,6 +112,8 @@ def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
     sa = json.loads((a / "summary.json").read_text())
     sb = json.loads((b / "summary.json").read_text())
     assert sa["outer_steps"] == sb["outer_steps"] and sa["outcome"] == sb["outcome"]
+    # the old run is still labelled with the start it had (its config.json has no such key)
+    assert io.open_run(b).config["initial_pressure"] == "zero"
 
 
 def _start(out: Path):
