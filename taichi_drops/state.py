@@ -22,28 +22,31 @@ def particle_type():
     """
     real = ti.f64 if runtime.current().fp == 64 else ti.f32
     vec2 = ti.types.vector(2, real)
+    # the fields every neighbour pair reads come first (x and h for the candidate test, then
+    # u, rho, p, m, rho0, phase): at f64 they share the record's first 76 bytes, so a pair
+    # touches two cache lines of j's record, not four
     return ti.types.struct(
         x=vec2,  # position [D], wrapped into the periodic box
+        h=real,  # smoothing length [D]
         u=vec2,  # velocity [U]
+        rho=real,  # density [rho_L]
+        p=real,  # pressure [rho_L U^2]
+        m=real,  # mass [rho_L D^2]
+        rho0=real,  # reference density of the particle's phase [rho_L]
+        phase=ti.i32,  # LIQUID or GAS
+        tag=ti.i32,  # drop of origin: 1 or 2 for liquid, 0 for gas
+        n=vec2,  # interface normal (unit, points into the liquid; zero where invalid)
         a=vec2,  # acceleration from pressure and dissipation (acoustic level) [U^2/D]
         f=vec2,  # acceleration from viscosity and surface tension (outer level) [U^2/D]
-        n=vec2,  # interface normal (unit, points into the liquid; zero where invalid)
         dr=vec2,  # displacement of the position shift [D]
-        m=real,  # mass [rho_L D^2]
-        rho=real,  # density [rho_L]
-        rho0=real,  # reference density of the particle's phase [rho_L]
-        p=real,  # pressure [rho_L U^2]
-        h=real,  # smoothing length [D]
-        hr=real,  # bound on h_j of every j with r_ij < 2 h_j: sets the neighbour-search reach [D]
-        mr=real,  # reference mass of the particle's band (paper eq. 20) [rho_L D^2]
         drho=real,  # density rate [rho_L U/D]
         kappa=real,  # interface curvature [1/D]
         gmag=real,  # |colour gradient| (interface indicator) [1/D]
+        hr=real,  # bound on h_j of every j with r_ij < 2 h_j: sets the neighbour-search reach [D]
+        mr=real,  # reference mass of the particle's band (paper eq. 20) [rho_L D^2]
         dist=real,  # signed distance to the interface, positive in the liquid [D]
         aux=real,  # scratch scalar for two-pass updates
-        phase=ti.i32,  # LIQUID or GAS
         near=ti.i32,  # 1: another phase within the normal/curvature support (interface)
-        tag=ti.i32,  # drop of origin: 1 or 2 for liquid, 0 for gas
         pid=ti.i32,  # unique particle id (stable through sorting)
         label=ti.i32,  # liquid fragment label (analysis)
         flag=ti.i32,  # adaptive-resolution event of the current call (asr.py)

@@ -221,7 +221,9 @@ class CellGrid:
             for j in range(lo, hi_):
                 d = (xi - P[j].x) - img
                 r2 = d.dot(d)
-                reach = SUPPORT * scale * ti.max(hi, P[j].h)
+                reach = SUPPORT * scale * self.h_cell  # uniform h: j's record is read for x alone
+                if ti.static(self.variable_h):
+                    reach = SUPPORT * scale * ti.max(hi, P[j].h)
                 if r2 < reach * reach:  # the square root only for partners
                     task(i, j, d, ti.sqrt(r2), ret)
 
