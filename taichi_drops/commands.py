@@ -309,8 +309,10 @@ def _drive_files(job, out: Path, args: argparse.Namespace, files) -> int:
         from .render import render_run
 
         run = io.open_run(out)
-        if args.picture and len(run) >= 2:  # the first look at a run: six snapshots of |u|
-            path = render_run(run, ["velocity"], out / "strip.png", strip=min(6, len(run)))
+        if args.picture and len(run) >= 2:  # the first look at a run: six snapshots of |u|,
+            # two rows of three at 360 px each (about 2200 x 720 px)
+            path = render_run(run, ["velocity"], out / "strip.png", strip=min(6, len(run)),
+                              size=(960, 360))
             print(f"picture: {path}")
         if getattr(args, "video", None):
             fields = [f.strip() for f in args.video.split(",") if f.strip()]

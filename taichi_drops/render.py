@@ -8,6 +8,7 @@ its units, and the title gives the preset and the time.
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import tempfile
@@ -218,31 +219,39 @@ def _arrows(ax, snap, view, per_side: int = 24) -> None:
 
 def strip_image(snaps: Sequence[dict], fields: Sequence[str], clims, view, title: str = "",
                 height: int = 300, gas: str = "faint", dpi: int = 100,
-                arrows: bool = False, save: Path | None = None) -> np.ndarray | None:
+                arrows: bool = False, save: Path | None = None,
+                columns: int = 3) -> np.ndarray | None:
     """The snapshots side by side (one row per field, one colour bar per row), like the
     paper's figure strips: an RGB image, or with ``save`` the figure written there (its
-    suffix picks the format: .pdf and .svg are vector graphics)."""
+    suffix picks the format: .pdf and .svg are vector graphics). One field of more than
+    ``columns`` snapshots wraps into rows of ``columns`` (six in two rows of three: a picture
+    that fits a page or a README, where one row of six is a ribbon)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     aspect = (view[1] - view[0]) / (view[3] - view[2])
-    rows, cols = len(fields), len(snaps)
+    wrap = len(fields) == 1 and len(snaps) > columns
+    cols = columns if wrap else len(snaps)
+    rows = math.ceil(len(snaps) / cols) if wrap else len(fields)
     w = (height - 45) * cols * aspect + 90  # titles take ~45 px of each row; the colour bar 90
     # the layout is made for 100 dpi; ``dpi`` scales the pixels (300: three times as many)
     fig, axes = plt.subplots(rows, cols, figsize=(w / 100, height * rows / 100), dpi=dpi,
                              squeeze=False, layout="constrained")
     for r, (field, clim) in enumerate(zip(fields, clims, strict=True)):
-        for c, snap in enumerate(snaps):
-            ax = axes[r, c]
+        cells = list(axes.flat) if wrap else list(axes[r])
+        for k, snap in enumerate(snaps):
+            ax = cells[k]
             norm = _draw(ax, snap, field, clim, view, gas, arrows)
             ax.set_xticks([])
             ax.set_yticks([])
             if r == 0:
                 ax.set_title(f"t = {snap.get('t', 0.0):.2f} D/U", fontsize=9)
-        _scale_bar(axes[r, 0], view)
-        _colorbar(fig, field, norm, ax=list(axes[r]), fraction=0.02, pad=0.01)
+        for ax in cells[len(snaps):]:
+            ax.set_axis_off()  # the last row's empty places
+        _scale_bar(cells[0], view)
+        _colorbar(fig, field, norm, ax=cells, fraction=0.02 if not wrap else 0.04, pad=0.01)
     if title:
         fig.suptitle(title, fontsize=10)
     if save is not None:

@@ -169,3 +169,18 @@ def test_run_limits_fixed_over_the_run():
     lo, hi = render.run_limits(snaps, "pressure")
     assert lo == -hi and hi == pytest.approx(0.5)
     assert render.run_limits(snaps, "velocity") == (0.0, pytest.approx(0.9))
+
+
+def test_six_snapshots_of_one_field_wrap_into_two_rows_of_three(tmp_path):
+    """The main job's picture: two rows of three panels (each row ``size[1]`` high), every
+    panel titled with its time, one scale bar; two fields keep one row each."""
+    one = iio.imread(render.render_run(fake_run(6), ["velocity"], tmp_path / "a.png", strip=6,
+                                       size=(640, 200)))
+    assert one.shape[0] == pytest.approx(400, abs=2)
+    row = iio.imread(render.render_run(fake_run(6), ["velocity"], tmp_path / "b.png", strip=3,
+                                       size=(640, 200)))
+    assert row.shape[0] == pytest.approx(200, abs=2)
+    assert one.shape[1] == pytest.approx(row.shape[1], rel=0.05)  # three columns in both
+    two = iio.imread(render.render_run(fake_run(6), ["velocity", "pressure"], tmp_path / "c.png",
+                                       strip=6, size=(640, 200)))
+    assert two.shape[0] == pytest.approx(400, abs=2) and two.shape[1] > 1.8 * one.shape[1]
