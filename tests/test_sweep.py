@@ -1,4 +1,4 @@
-"""Sweeps: Ashgriz-Poo boundaries against METHOD §4.1, a tiny sweep on a local Dask cluster,
+"""Sweeps: Ashgriz-Poo boundaries against docs/method.md §10, a tiny sweep on a local Dask cluster,
 resume after a kill, and the regime-map plot."""
 
 import json
@@ -15,7 +15,7 @@ import pytest
 
 from taichi_drops import cli, regime
 
-REF = {  # METHOD §4.1 reference values (x: We)
+REF = {  # docs/method.md §10 reference values (x: We)
     (1.0, "ref"): {0.0: 18.67, 0.1: 30.51, 0.2: 73.47},
     (1.0, "str"): {0.2: 167.8, 0.3: 71.64, 0.4: 37.92, 0.5: 22.17, 0.6: 13.42, 0.7: 7.93,
                    0.8: 4.15},

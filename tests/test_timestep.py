@@ -1,4 +1,4 @@
-"""Time-step limits: values from METHOD §1.9 and the binding limit's name."""
+"""Time-step limits: values from docs/method.md §3 and the binding limit's name."""
 
 import math
 
@@ -12,13 +12,13 @@ def _stats(cfg, u=1.0):
 
 
 def test_water_air_gas_capillary_speed_binds():
-    cfg = config.make(we=30, resolution=40)  # h = 0.0325 as in METHOD §1.9
+    cfg = config.make(we=30, resolution=40)  # h = 0.0325 as in docs/method.md §3
     Dt, dt, lim = timestep.limits(cfg, cfg.sigma, cfg.c_sound, _stats(cfg))
     assert timestep.binding(lim)["binding_acoustic"] == "capillary-gas"
-    # sqrt(2 pi sigma/(rho_G h)) = 51 > c + |u| = 11
+    # sqrt(2 pi sigma/(rho_G h)) = 73 > c + |u| = 11
     assert lim["capillary-gas"] == pytest.approx(
         0.6 * cfg.h / math.sqrt(2 * math.pi * cfg.sigma / (cfg.rho_gas * cfg.h)))
-    # METHOD §1.9 table: Brackbill capillary limit 2.3e-3 at We 30
+    # docs/method.md §3 table: Brackbill capillary limit 2.3e-3 at We 30
     assert lim["capillary"] == pytest.approx(2.3e-3, rel=0.05)
     assert dt <= Dt
 
