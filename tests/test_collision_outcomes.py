@@ -1,7 +1,13 @@
-"""Equal-size collisions at draft quality (20/D, uniform): coalescence and stretching
-separation run until their outcome settles and must give the paper's outcome (Figs. 6, 11);
-the head-on We 30 case is held to the 2D VOF reference (taichi_drops/reference), which splits
-it across the axis where the paper's Fig. 9 shows reflexive separation."""
+"""Equal-size collisions at 10 per diameter (uniform), the coarsest level whose outcome labels
+match draft's for every preset (docs/validation.md, "Draft resolution"): coalescence and
+stretching separation must give the paper's outcome (Figs. 6, 11); the head-on We 30 sheet is
+held to the 2D VOF reference (taichi_drops/reference), which splits it across the axis where
+the paper's Fig. 9 shows reflexive separation.
+
+The same checks at draft quality (20/D, 5-8x the time) are the main job itself
+(`taichi-drops --preset stretching`, `--preset coalescence --t-end 2`) and
+`taichi-drops run --we 30 --x 0 --set gap=0.2 --set box=[10,8] --t-end 5` followed by
+`taichi-drops compare`."""
 
 import json
 
@@ -14,14 +20,15 @@ from taichi_drops import cli, compare
     # to t = 2: one drop at t_end counts as coalescence (the merged drop then oscillates and
     # decays for several more time units before the stop criterion calls it relaxed)
     ("coalescence", "coalescence", 2.0),
+    # measured: settled at t = 7.9 with 2 satellites, 60 s on one thread (draft: 7.2, 1)
     ("stretching", "stretching_separation", None),
 ])
 @pytest.mark.slow
-def test_preset_outcome_at_draft_quality(preset, expected, t_end, tmp_path):
+def test_preset_outcome(preset, expected, t_end, tmp_path):
     out = tmp_path / preset
     more = ["--t-end", str(t_end)] if t_end else []
-    rc = cli.main(["--preset", preset, "--quiet", "--out", str(out), "--threads", "2",
-                   "--output-interval", "1", *more])
+    rc = cli.main(["--preset", preset, "--resolution", "10", "--quiet", "--no-picture",
+                   "--out", str(out), "--threads", "2", "--output-interval", "1", *more])
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["outcome"] == expected, (s["outcome"], s["reason"], s["stop_reason"])
@@ -34,11 +41,13 @@ def test_head_on_we30_sheet_spreads_and_holds_as_the_vof_reference(tmp_path):
     # Gerris at our parameters (quarter 64, full 64, quarter 128 cells per D, box 10 x 8,
     # gap 0.2): the merged liquid spreads to 3.31-3.75 D across the axis and holds together
     # until t = 4.8-6.0. Tolerance: that range widened by 5 % (the reference's own spread).
-    # Measured at draft: 3.88 D, one body to t = 8 (before same-face curvature: 4.11 D).
+    # Measured (largest extent across / along [D]): 3.79 / 1.84 at 10/D (gap 0.3: at 10/D
+    # 0.2 is under 2h; compare aligns the times at contact), 3.86 / 1.87 at 15/D, 3.88 / 2.03
+    # at draft 20/D; one body to t = 5 at each.
     out = tmp_path / "we30"
-    rc = cli.main(["run", "--we", "30", "--x", "0", "--set", "gap=0.2", "--set", "box=[10,8]",
-                   "--t-end", "5", "--output-interval", "0.1", "--quiet", "--out", str(out),
-                   "--threads", "2"])
+    rc = cli.main(["run", "--we", "30", "--x", "0", "--set", "gap=0.3", "--set", "box=[10,8]",
+                   "--resolution", "10", "--t-end", "5", "--output-interval", "0.1",
+                   "--quiet", "--no-picture", "--out", str(out), "--threads", "2"])
     assert rc == 0
     res = compare.compare(out)
     rows = {r.quantity: r for r in res["rows"]}

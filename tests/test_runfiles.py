@@ -132,13 +132,25 @@ def _wait_for(path: Path, proc, timeout=300.0):
         time.sleep(0.5)
 
 
+def _wait_for_rewrite(path: Path, proc, timeout=300.0):
+    """Until ``path`` exists and has been replaced once: the run is past its first steps,
+    whose kernels compile for longer than the signal grace time (a signal inside such a step
+    ends the run writing nothing, by design; test_a_signal_inside_a_long_first_step_...)."""
+    _wait_for(path, proc, timeout)
+    first, t0 = path.stat().st_ino, time.time()
+    while path.stat().st_ino == first:
+        assert proc.poll() is None, proc.communicate()
+        assert time.time() - t0 < timeout
+        time.sleep(0.2)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 143),
                                          (signal.SIGHUP, 129)])
 def test_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, sig, status):
     out = tmp_path / "s"
     proc = _start(out)
-    _wait_for(out / "checkpoint.h5", proc)
+    _wait_for_rewrite(out / "checkpoint.h5", proc)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == status, err
