@@ -37,13 +37,16 @@ def square_droplet(n_target: int, steps: int = 200, **overrides) -> dict:
                 particle_steps_per_s=sim.n * k / wall)
 
 
-def two_drop_box(asr: bool, outer_steps: int, resolution: int = 40,
-                 box: tuple[float, float] = (30.0, 20.0), **overrides) -> dict:
+def two_drop_box(asr: bool, outer_steps: int | None = None, resolution: int = 40,
+                 box: tuple[float, float] = (30.0, 20.0), sim_time: float | None = None,
+                 **overrides) -> dict:
     """Wall time per unit simulated time of the paper's two-drop box (30 D x 20 D, We 30).
 
-    The same finest spacing with ASR on and off; the first steps (kernel compilation, the
-    initial relaxation) are not timed. ``asr_share`` is the part of the timed wall time spent
-    in adaptation calls.
+    Timed either over ``outer_steps`` outer steps after the first two (kernel compilation) or,
+    with ``sim_time``, from the end of those two steps to t = ``sim_time`` D/U: the approach,
+    the impact (contact at t = gap) and the start of the spreading, with the splits and merges
+    the moving interface brings. ``asr_share`` is the part of the timed wall time spent in
+    adaptation calls; ``asr_events`` the splits and merges in the timed part.
     """
     base = dict(case="collision", we=30.0, box=box, resolution=resolution, asr=asr)
     base.update(overrides)
@@ -52,16 +55,20 @@ def two_drop_box(asr: bool, outer_steps: int, resolution: int = 40,
     sim = Simulation(cfg)
     sim.run(1e9, max_steps=2)
     setup = time.perf_counter() - t_setup
-    t0, a0, s0 = sim.t, sim.asr_totals["wall_s"], sim.particle_steps
-    w0 = time.perf_counter()
-    sim.run(1e9, max_steps=outer_steps)
+    t0, s0, e0 = sim.t, sim.particle_steps, dict(sim.asr_totals)
+    n0, w0 = sim.n, time.perf_counter()
+    if sim_time is not None:
+        sim.run(sim_time)
+    else:
+        sim.run(1e9, max_steps=outer_steps)
     import taichi as ti
 
     ti.sync()
     wall = time.perf_counter() - w0
-    sim_time = sim.t - t0
-    asr_wall = sim.asr_totals["wall_s"] - a0
-    return dict(asr=asr, n=sim.n, outer_steps=outer_steps, simulated_time=sim_time, wall_s=wall,
-                wall_per_unit_time=wall / sim_time, asr_share=asr_wall / wall,
+    sim_t = sim.t - t0
+    events = {k: sim.asr_totals[k] - e0[k] for k in ("calls", "split", "merge", "grown")}
+    return dict(asr=asr, n=sim.n, n_start=n0, outer_steps=sim.step - 2, simulated_time=sim_t,
+                t_end=sim.t, wall_s=wall, wall_per_unit_time=wall / sim_t,
+                asr_share=(sim.asr_totals["wall_s"] - e0["wall_s"]) / wall,
                 particle_steps_per_s=(sim.particle_steps - s0) / wall, setup_s=setup,
-                asr_events=sim.asr_totals.copy())
+                asr_events=events)

@@ -193,6 +193,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated particle counts; default 20000,50000,100000")
     b.add_argument("--steps", type=int, default=None, help="timed acoustic steps per size "
                    "(square; default 200) or outer steps of each run (asr; default 20)")
+    b.add_argument("--sim-time", type=float, default=None, metavar="T",
+                   help="asr: run the ASR case from t = 0 to T D/U (T = 1: approach, impact "
+                   "at t = gap, spreading) instead of --steps outer steps; the uniform case is "
+                   "still timed over --steps and scaled per unit time")
     b.add_argument("--reference", default=None,
                    help="path of the reference probe script (../shared/bench/ti_probe.py)")
     b.add_argument("--pysph", default=None, metavar="PYTHON",

@@ -507,25 +507,34 @@ def bench(args: argparse.Namespace) -> int:
 
 
 def _bench_asr(args: argparse.Namespace) -> int:
+    """ASR on over a real collision (to --sim-time, impact included) against uniform timed over
+    --steps outer steps and scaled per unit simulated time (the issue allows it: the uniform
+    run's cost per step hardly changes before the impact)."""
     from .bench import two_drop_box
 
     steps = 20 if args.steps is None else args.steps
     if steps < 2:
         raise ConfigError(f"steps: must be >= 2 for --case asr, got {steps}")
+    if args.sim_time is not None and not 0.0 < args.sim_time <= 20.0:
+        raise ConfigError(f"sim-time: must be in (0, 20] D/U, got {args.sim_time:g}")
     over = _overrides(args)
     over.pop("asr", None)
     if over:
         config_mod.make(**over)
     rt = _init(args)
-    on = two_drop_box(True, steps, **over)
-    off = two_drop_box(False, steps, **over)  # the same outer steps: the same simulated window
-    print(f"{'ASR':>4} {'particles':>10} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
+    on = two_drop_box(True, steps, sim_time=args.sim_time, **over)
+    off = two_drop_box(False, steps, **over)
+    print(f"{'ASR':>4} {'particles':>16} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
           f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
     for row in (on, off):
-        print(f"{'on' if row['asr'] else 'off':>4} {row['n']:>10} {row['outer_steps']:>12} "
+        count = f"{row['n_start']}->{row['n']}" if row["asr"] else str(row["n"])
+        print(f"{'on' if row['asr'] else 'off':>4} {count:>16} {row['outer_steps']:>12} "
               f"{row['simulated_time']:>10.4g} {row['wall_s']:>8.2f} "
               f"{row['wall_per_unit_time']:>15.4g} {row['asr_share']:>10.2%} "
               f"{row['particle_steps_per_s']:>17.4g}")
+    ev = on["asr_events"]
+    print(f"ASR events in the timed part: {ev['split']} splits, {ev['merge']} merges in "
+          f"{ev['calls']} calls; t = {on['t_end']:.3g} D/U at the end")
     speedup = off["wall_per_unit_time"] / on["wall_per_unit_time"]
     print(f"speed-up (wall time per unit simulated time, off / on): {speedup:.1f}x; "
           f"particles {off['n']} / {on['n']} = {off['n'] / on['n']:.1f}x")

@@ -98,3 +98,18 @@ def test_laplace_with_asr_matches_uniform():
     rows = asr_checks.physics(resolution=20, cases=("laplace",), quick=True)
     for r in rows:
         assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)
+
+
+def test_asr_bench_times_a_collision_with_its_events():
+    """bench --case asr --sim-time: the ASR case runs from t = 0 through the contact (gap 0.25:
+    contact at t = 0.25) to t = 0.35 and reports its adaptation calls and events; small box and
+    resolution (the real bench is 30 D x 20 D at D/40). Events come once the interface
+    deforms: none here by t = 0.8 at 12/D, 126 splits and 72 merges to t = 1 at 20/D in 8 x 5."""
+    from taichi_drops.bench import two_drop_box
+
+    on = two_drop_box(True, sim_time=0.35, resolution=12, box=(5.0, 3.0), gap=0.25)
+    assert on["t_end"] == pytest.approx(0.35) and on["simulated_time"] > 0.3
+    assert on["asr_events"]["calls"] > 0 and set(on["asr_events"]) >= {"split", "merge"}
+    assert 0.0 < on["asr_share"] < 1.0 and on["wall_per_unit_time"] > 0
+    off = two_drop_box(False, 3, resolution=12, box=(5.0, 3.0), gap=0.25)
+    assert off["outer_steps"] == 3 and off["asr_events"]["calls"] == 0

@@ -61,6 +61,7 @@ def _cli(*args):
     (["bench", "--sizes", "ten"], "sizes:"),
     (["--preset", "stretching", "--asr", "sometimes"], "--asr"),
     (["bench", "--case", "asr", "--set", "asr_k=1"], "asr_k:"),
+    (["bench", "--case", "asr", "--sim-time", "0"], "sim-time:"),
 ])
 def test_cli_bad_input_one_line_status_2(args, needle, tmp_path):
     p = _cli(*args, "--out", str(tmp_path / "o")) if args[0] == "--preset" else _cli(*args)
