@@ -100,6 +100,7 @@ def test_laplace_with_asr_matches_uniform():
         assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)
 
 
+@pytest.mark.slow
 def test_asr_bench_times_a_collision_with_its_events():
     """bench --case asr --sim-time: the ASR case runs from t = 0 through the contact (gap 0.25:
     contact at t = 0.25) to t = 0.35 and reports its adaptation calls and events; small box and
