@@ -335,6 +335,17 @@ class FolderLock:
             self.fd = -1
 
 
+def _as_run(stored: dict) -> dict:
+    """A stored config with every key, as the run had it (:func:`config.saved`); one that is
+    no longer valid (keys of another version) as it was stored."""
+    from . import config
+
+    try:
+        return config.to_dict(config.saved(stored))
+    except (ValueError, TypeError):  # ConfigError is a ValueError
+        return stored
+
+
 def holds_run(out: Path, cfg_dict: dict) -> bool:
     """``out/config.json`` is this config. The stored one is read through ``config.saved``,
     so keys added since it was written take the values it ran with."""
@@ -436,7 +447,7 @@ def open_run(path: str | Path) -> Run:
             diag = {k: f["diagnostics"][k][()] for k in f["diagnostics"]} \
                 if "diagnostics" in f else {}
             outcome = json.loads(f.attrs["outcome"]) if "outcome" in f.attrs else None
-            return Run(p, json.loads(f.attrs["config"]), str(f.attrs["code_version"]),
+            return Run(p, _as_run(json.loads(f.attrs["config"])), str(f.attrs["code_version"]),
                        np.array(times), diag, outcome, names, dropped)
     except (OSError, KeyError, ValueError) as e:
         raise RunFileError(f"run: cannot read {p} ({_what(e)})") from None
