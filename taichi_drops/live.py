@@ -26,6 +26,7 @@ from .state import LIQUID, ParticleState
 FIELD_NAMES = tuple(FIELDS)  # velocity, pressure, phase, drop
 BAR, BAR_X, BAR_Y = 32, (0.965, 0.98), (0.15, 0.65)  # colour bar: quads, x and y in the frame
 GAS = ("faint", "hide", "show")
+ARROW_EVERY, ARROW_D = 7, 0.3  # velocity arrows: one liquid particle in 7, 0.3 D per U
 
 
 def why_not(show_window: bool = True) -> str:
@@ -76,6 +77,9 @@ class LiveView:
         self.bar_idx.from_numpy(q.ravel().astype(np.int32))
         self.bar_tables = {f: np.repeat(colormap(f)(k)[:, :3], 2, 0).astype(np.float32)
                            for f in FIELD_NAMES if f not in CATEGORIES}
+        # velocity arrows: a segment from every ARROW_EVERY-th liquid particle (by id), ARROW_D
+        # long per unit U (a particle's speed in U times ARROW_D is the arrow's length in D)
+        self.arrow = ti.Vector.field(2, ti.f32, 2 * cap)
 
     @ti.kernel
     def fill(self, field: ti.i32, lo: ti.f32, hi: ti.f32, gas: ti.i32):
@@ -108,11 +112,31 @@ class LiveView:
             if liquid or gas != 1:
                 self.rad[i] = ti.cast(r, ti.f32)
 
-    def draw(self, canvas, field: str, clim: tuple[float, float], gas: str) -> None:
+    @ti.kernel
+    def fill_arrows(self):
+        P = ti.static(self.state.P)
+        v0 = self.view
+        for i in range(self.pos.shape[0]):
+            self.arrow[2 * i] = ti.Vector([-1.0, -1.0], ti.f32)
+            self.arrow[2 * i + 1] = ti.Vector([-1.0, -1.0], ti.f32)
+        for i in range(self.state.n_active[None]):
+            if P[i].phase == LIQUID and P[i].pid % ARROW_EVERY == 0:
+                a = ti.Vector([(P[i].x[0] - v0[0]) / (v0[1] - v0[0]),
+                               (P[i].x[1] - v0[2]) / (v0[3] - v0[2])])
+                b = a + ARROW_D * ti.Vector([P[i].u[0] / (v0[1] - v0[0]),
+                                             P[i].u[1] / (v0[3] - v0[2])])
+                self.arrow[2 * i] = ti.cast(a, ti.f32)
+                self.arrow[2 * i + 1] = ti.cast(b, ti.f32)
+
+    def draw(self, canvas, field: str, clim: tuple[float, float], gas: str,
+             arrows: bool = False) -> None:
         self.fill(FIELD_NAMES.index(field), clim[0], clim[1], GAS.index(gas))
         canvas.set_background_color((1.0, 1.0, 1.0))
         canvas.circles(self.pos, radius=0.002, per_vertex_color=self.col,
                        per_vertex_radius=self.rad)
+        if arrows:
+            self.fill_arrows()
+            canvas.lines(self.arrow, width=0.004, color=(0.0, 0.0, 0.0))
         if field in self.bar_tables:
             self.bar_col.from_numpy(self.bar_tables[field])
             canvas.triangles(self.bar_pos, per_vertex_color=self.bar_col, indices=self.bar_idx)
@@ -145,11 +169,11 @@ def to_rgb(window) -> np.ndarray:
 
 
 def offscreen_frame(state: ParticleState, view, field: str, clim, res=(640, 400),
-                    gas: str = "faint") -> np.ndarray:
+                    gas: str = "faint", arrows: bool = False) -> np.ndarray:
     """One frame drawn by GGUI with no window (software Vulkan works): RGB uint8."""
     window = ti.ui.Window("taichi-drops", res, show_window=False)
     lv = LiveView(state, view)
-    lv.draw(window.get_canvas(), field, clim, gas)
+    lv.draw(window.get_canvas(), field, clim, gas, arrows)
     img = to_rgb(window)
     window.destroy()
     return img
@@ -200,6 +224,8 @@ class LiveWindow:
                 ui["gas"] = (ui["gas"] + 1) % len(GAS)
             elif e.key == "s":  # saved once this frame is drawn (the buffer is blank before)
                 ui["save"] = True
+            elif e.key == "a":
+                ui["arrows"] = not ui.get("arrows", False)
             elif e.key == "r":
                 want_restart = True
             elif e.key == ti.ui.ESCAPE:
@@ -215,7 +241,7 @@ class LiveWindow:
             w.text(f"t = {sim.t:.2f} D/U   {self.outcome}")
             w.text(f"{FIELD_NAMES[ui['field']]} ({FIELDS[FIELD_NAMES[ui['field']]][0]}),"
                    f" gas {GAS[ui['gas']]}")
-            w.text("space pause | f field | g gas")
+            w.text("space pause | f field | g gas | a arrows")
             w.text("s screenshot | r restart | esc quit")
             if ui["msg"]:
                 w.text(ui["msg"])
@@ -229,7 +255,7 @@ class LiveWindow:
             self.view = LiveView(sim.state, fitted_view(self.cfg.box, self.res))
         field = FIELD_NAMES[ui["field"]]
         clim = limits(self.cfg, field)
-        self.view.draw(self.canvas, field, clim, GAS[ui["gas"]])
+        self.view.draw(self.canvas, field, clim, GAS[ui["gas"]], ui.get("arrows", False))
         colour_bar_labels(self.gui, field, clim, self.res)
         if ui.pop("save", False):
             ui["msg"] = f"saved {self.screenshot()}"

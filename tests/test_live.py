@@ -148,3 +148,23 @@ def test_a_restart_with_new_inputs_reuses_the_kernels_and_matches_a_fresh_run():
     assert not again.sim.reset(config.make(we=40.0, x=0.4, delta=0.8,
                                            **{**base, "resolution": 12}))
     assert again.sim.t > 0 and np.array_equal(again.sim.snapshot()["x"], before["x"])
+
+
+@needs_vulkan
+def test_velocity_arrows_are_drawn_where_the_liquid_moves():
+    """Key 'a': a black segment from one liquid particle in 7, 0.3 D long per U. The right drop
+    moves at 0.9 U (arrows 0.27 D), the left at 0.1 U (0.03 D); without arrows nothing is black
+    (the darkest viridis colour is (68, 1, 84))."""
+    s = snapshot()
+    res = (640, 480)
+    st = _state(s)
+    view = live.fitted_view(BOX, res)
+    plain = live.offscreen_frame(st, view, "velocity", (0.0, 1.0), res, gas="hide")
+    arrows = live.offscreen_frame(st, view, "velocity", (0.0, 1.0), res, gas="hide",
+                                  arrows=True)
+    black = lambda img: img.max(2) < 40  # noqa: E731
+    assert not black(plain).any()
+    b = black(arrows)
+    mid = round((2.0 - view[0]) / (view[1] - view[0]) * res[0])  # between the drops
+    left, right = b[:, :mid].sum(), b[:, mid:].sum()
+    assert right > 200 and right > 3 * left, (left, right)
