@@ -25,7 +25,7 @@ def _cli(*args, timeout=600):
                           text=True, timeout=timeout)
 
 
-def test_round_trip_hdf5_xdmf_and_reader(tmp_path):
+def test_round_trip_hdf5_xdmf_and_reader(tmp_path, monkeypatch):
     out = tmp_path / "r"
     rc = cli.main([*SMALL, "--t-end", "0.3", "--output-interval", "0.1", "--out", str(out),
                    "--threads", "2"])
@@ -44,6 +44,12 @@ def test_round_trip_hdf5_xdmf_and_reader(tmp_path):
             assert t == pytest.approx(s["t"])
             for key in ("x", "u", "p", "rho", "m", "h", "phase", "tag", "fragment", "pid"):
                 np.testing.assert_array_equal(pd[key], s[key])
+    monkeypatch.chdir(out)  # the XDMF's data paths work from inside the run folder too
+    with meshio.xdmf.TimeSeriesReader("run.xmf") as r:
+        r.read_points_cells()
+        t, pd, _ = r.read_data(len(snaps) - 1)
+        np.testing.assert_array_equal(pd["p"], snaps[-1]["p"])
+    monkeypatch.chdir(tmp_path)
     liquid = snaps[-1]["phase"] == 1
     assert (snaps[-1]["fragment"][liquid] >= 0).all()
     assert (snaps[-1]["fragment"][~liquid] == -1).all()
