@@ -48,6 +48,8 @@ def two_drop_box(asr: bool, outer_steps: int | None = None, resolution: int = 40
     the moving interface brings. ``asr_share`` is the part of the timed wall time spent in
     adaptation calls; ``asr_events`` the splits and merges in the timed part.
     """
+    if (outer_steps is None) == (sim_time is None):
+        raise ValueError("two_drop_box: give outer_steps or sim_time, not both or neither")
     base = dict(case="collision", we=30.0, box=box, resolution=resolution, asr=asr)
     base.update(overrides)
     cfg = config.make(**base)
@@ -57,10 +59,7 @@ def two_drop_box(asr: bool, outer_steps: int | None = None, resolution: int = 40
     setup = time.perf_counter() - t_setup
     t0, s0, e0 = sim.t, sim.particle_steps, dict(sim.asr_totals)
     n0, w0 = sim.n, time.perf_counter()
-    if sim_time is not None:
-        sim.run(sim_time)
-    else:
-        sim.run(1e9, max_steps=outer_steps)
+    sim.run(sim_time if sim_time is not None else 1e9, max_steps=outer_steps)
     import taichi as ti
 
     ti.sync()

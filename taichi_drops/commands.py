@@ -522,7 +522,7 @@ def _bench_asr(args: argparse.Namespace) -> int:
     if over:
         config_mod.make(**over)
     rt = _init(args)
-    on = two_drop_box(True, steps, sim_time=args.sim_time, **over)
+    on = two_drop_box(True, None if args.sim_time else steps, sim_time=args.sim_time, **over)
     off = two_drop_box(False, steps, **over)
     print(f"{'ASR':>4} {'particles':>16} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
           f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
