@@ -349,11 +349,9 @@ def _as_run(stored: dict) -> dict:
 def holds_run(out: Path, cfg_dict: dict) -> bool:
     """``out/config.json`` is this config. The stored one is read through ``config.saved``,
     so keys added since it was written take the values it ran with."""
-    from . import config
-
     try:
-        old = config.to_dict(config.saved(json.loads((out / "config.json").read_text())))
-    except (OSError, ValueError):  # ConfigError is a ValueError
+        old = _as_run(json.loads((out / "config.json").read_text()))
+    except (OSError, ValueError):  # not JSON, or unreadable
         return False
     return json.loads(json.dumps(old)) == json.loads(json.dumps(cfg_dict))
 

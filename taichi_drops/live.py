@@ -81,6 +81,12 @@ class LiveView:
         # long per unit U (a particle's speed in U times ARROW_D is the arrow's length in D)
         self.arrow = ti.Vector.field(2, ti.f32, 2 * cap)
 
+    @ti.func
+    def _in_view(self, x):
+        """A position [D] in the frame's [0, 1]^2."""
+        v0 = self.view
+        return ti.Vector([(x[0] - v0[0]) / (v0[1] - v0[0]), (x[1] - v0[2]) / (v0[3] - v0[2])])
+
     @ti.kernel
     def fill(self, field: ti.i32, lo: ti.f32, hi: ti.f32, gas: ti.i32):
         """gas: 0 faint, 1 hidden, 2 full colour."""
@@ -90,9 +96,7 @@ class LiveView:
             self.pos[i] = ti.Vector([-1.0, -1.0], ti.f32)
             self.rad[i] = ti.f32(0.0)
         for i in range(self.state.n_active[None]):
-            x = P[i].x
-            self.pos[i] = ti.cast(ti.Vector([(x[0] - v0[0]) / (v0[1] - v0[0]),
-                                             (x[1] - v0[2]) / (v0[3] - v0[2])]), ti.f32)
+            self.pos[i] = ti.cast(self._in_view(P[i].x), ti.f32)
             val = P[i].u.norm()
             if field == 1:
                 val = P[i].p
@@ -115,18 +119,14 @@ class LiveView:
     @ti.kernel
     def fill_arrows(self):
         P = ti.static(self.state.P)
-        v0 = self.view
         for i in range(self.pos.shape[0]):
             self.arrow[2 * i] = ti.Vector([-1.0, -1.0], ti.f32)
             self.arrow[2 * i + 1] = ti.Vector([-1.0, -1.0], ti.f32)
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID and P[i].pid % ARROW_EVERY == 0:
-                a = ti.Vector([(P[i].x[0] - v0[0]) / (v0[1] - v0[0]),
-                               (P[i].x[1] - v0[2]) / (v0[3] - v0[2])])
-                b = a + ARROW_D * ti.Vector([P[i].u[0] / (v0[1] - v0[0]),
-                                             P[i].u[1] / (v0[3] - v0[2])])
-                self.arrow[2 * i] = ti.cast(a, ti.f32)
-                self.arrow[2 * i + 1] = ti.cast(b, ti.f32)
+                x = P[i].x
+                self.arrow[2 * i] = ti.cast(self._in_view(x), ti.f32)
+                self.arrow[2 * i + 1] = ti.cast(self._in_view(x + ARROW_D * P[i].u), ti.f32)
 
     def draw(self, canvas, field: str, clim: tuple[float, float], gas: str,
              arrows: bool = False) -> None:

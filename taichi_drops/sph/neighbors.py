@@ -29,7 +29,8 @@ def min_image(d, box):
 @ti.data_oriented
 class CellGrid:
     """Uniform periodic cell grid over the box ``(Lx, Ly)``, cells sized for ``h_cell`` (the
-    finest smoothing length)."""
+    finest smoothing length). With ``variable_h`` False every particle's h must be ``h_cell``:
+    the scan and the candidate test use it as a compile-time constant."""
 
     def __init__(self, state: ParticleState, box: tuple[float, float], h_cell: float,
                  skin: float = 0.2, variable_h: bool = False):
