@@ -108,6 +108,12 @@ class Config:
                       "resolution, continuity with asr (measured, docs/validation.md: the "
                       "liquid's kernel-sum pressure noise tore the We 30 sheet)",
                       choices=("auto", "reinit", "reinit-gas", "continuity"))
+    liquid_divergence: str = _f("plain", "velocity divergence in the liquid's continuity "
+                                "equation: plain (the SPH sum, eq. 15) or corrected (first-order "
+                                "kernel-gradient correction over liquid neighbours: exact for a "
+                                "linear velocity where the support is cut by the interface, so a "
+                                "stretched film that thins reads no expansion and takes no "
+                                "spurious tension)", choices=("plain", "corrected"))
     density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
                                  "equation: all pairs (SPHinXsys), same-phase pairs, or none",
                                  choices=("all", "same-phase", "none"))

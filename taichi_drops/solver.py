@@ -57,6 +57,7 @@ class Solver:
             "continuity" if cfg.asr else "reinit-gas")
         self.reinit = {"continuity": 0, "reinit": 1, "reinit-gas": 2}[density]
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
+        self.div_corrected = cfg.liquid_divergence == "corrected"
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
         self.visc_on = cfg.viscosity != "none"
         self.smooth = bool(cfg.curvature_smoothing)
@@ -356,15 +357,24 @@ class Solver:
 
     @ti.func
     def _t_drho(self, i, j, d, r, ret: ti.template()):
-        """ret = (Drho_i, sum_j V_j grad W_ij x, y): the second part feeds the position shift."""
+        """ret = (Drho_i, sum_j V_j grad W_ij x, y[, N, M of the corrected liquid divergence]):
+        the second part feeds the position shift."""
         P = ti.static(self.state.P)
         if r > 0.0:
             dwr = self.dW(r, i, j, 1.0)
             grad = dwr / r * d
             Vj = self.vol(j)
+            same = P[i].phase == P[j].phase
+            plain = True
+            if ti.static(self.div_corrected):
+                if same and P[i].phase == LIQUID:
+                    plain = False
+                    t = continuity.divergence_terms(P[i].u, P[j].u, d, grad, Vj)
+                    for k in ti.static(range(8)):
+                        ret[3 + k] += t[k]
             ret[0] += continuity.rate_pair(P[i].rho, Vj, P[i].u, P[j].u, P[i].p, P[j].p,
                                            P[i].rho0 * self.c, P[j].rho0 * self.c,
-                                           P[i].phase == P[j].phase, grad, dwr, self.relax)
+                                           same, plain, grad, dwr, self.relax)
             sh = shift.shift_pair(Vj, grad)
             ret[1] += sh[0]
             ret[2] += sh[1]
@@ -375,12 +385,18 @@ class Solver:
 
         With shift_coeff > 0 (last acoustic step of an outer step) the same pass also gives
         the position shift dr_i = -C h_i^2 sum_j V_j grad W_ij, applied once all sums are done.
+        With ``liquid_divergence = corrected`` a liquid particle's own-phase velocity term is
+        -rho_i tr(N M^-1) (:func:`continuity.corrected_divergence`).
         """
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
-            s = ti.Vector([0.0, 0.0, 0.0])
+            s = ti.Vector.zero(float, ti.static(11 if self.div_corrected else 3))
             self.grid.for_each(i, self._t_drho, s)
             P[i].drho = s[0]
+            if ti.static(self.div_corrected):
+                if P[i].phase == LIQUID:
+                    t = ti.Vector([s[3 + k] for k in ti.static(range(8))])
+                    P[i].drho -= P[i].rho * continuity.corrected_divergence(t)
             dr = -shift_coeff * P[i].h * P[i].h * ti.Vector([s[1], s[2]])
             if ti.static(self.shift_tangential == 1) or (
                     ti.static(self.shift_tangential == 2) and P[i].phase == LIQUID):
