@@ -74,7 +74,7 @@ def compare(path: str | Path, name: str | None = None) -> dict:
     cfg = got["config"]
     if name is not None:
         first = refs.load(name)
-        cands = refs.matching(first.we, first.x)
+        cands = refs.matching(first.we, first.x, cells=first.cells_per_d)
         cands = [first] + [r for r in cands if r.name != first.name]
     else:
         cands = refs.matching(cfg["we"], cfg["x"])

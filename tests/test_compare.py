@@ -31,6 +31,9 @@ def test_reference_cases_and_their_outcomes():
     assert out["We53_x0.8_c64"] == "stretching_separation"
     assert refs.matching(30.0, 0.0)[0].name == "We30_x0_c128"  # finest first
     assert refs.matching(3.0, 0.0) == []
+    # the grid study's coarse runs never widen a comparison range, and are reachable by level
+    assert [r.cells_per_d for r in refs.matching(53.0, 0.8)] == [64]
+    assert [r.name for r in refs.matching(53.0, 0.8, cells=32)] == ["We53_x0.8_c32"]
     c = refs.load("We53_x0.8_c64").contours(5.0)
     assert c and all(p.shape[1] == 2 for p in c)
 

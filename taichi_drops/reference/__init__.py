@@ -107,9 +107,15 @@ def load(name: str) -> Reference:
     return Reference(name, ROOT / name)
 
 
-def matching(we: float, x: float) -> list[Reference]:
-    """Every reference run at this We and impact parameter, the finest (then full domain)
-    first; empty if there is none."""
+COMPARISON_CELLS = 64  # the levels the comparisons span; coarser runs are the grid study
+
+
+def matching(we: float, x: float, cells: int | None = None) -> list[Reference]:
+    """The reference runs at this We and impact parameter, the finest (then full domain)
+    first; empty if there is none. Without ``cells``: the comparison levels (at least
+    :data:`COMPARISON_CELLS` cells per D), so the coarse runs of the grid study never widen a
+    comparison range; with it: the runs at that many cells per D."""
     refs = [load(n) for n in names()]
-    refs = [r for r in refs if abs(r.we - we) < 1e-6 and abs(r.x - x) < 1e-6]
+    refs = [r for r in refs if abs(r.we - we) < 1e-6 and abs(r.x - x) < 1e-6 and
+            (r.cells_per_d >= COMPARISON_CELLS if cells is None else r.cells_per_d == cells)]
     return sorted(refs, key=lambda r: (-r.cells_per_d, r.mode != "full"))
