@@ -1,7 +1,7 @@
 """Benchmark: the periodic square droplet (PySPH's ``surface_tension.square_droplet``).
 
 A square of side D relaxes to a circle in a periodic box of side D/0.3 (PySPH: 0.3 in 1);
-equal densities by default, as in PySPH's example (``--set rho_ratio=...`` for water/air).
+equal densities by default, as in PySPH's example (``--set case.rho_ratio=...`` for water/air).
 The figure is particle-steps per second of the full step: one acoustic step of every
 particle, with the outer-level work (sorting, density re-initialisation, surface tension,
 viscosity, shift) counted in the same wall time.

@@ -47,8 +47,8 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
 
 def _config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override any config key (repeatable); 'taichi-drops presets --keys' "
-                   "lists them")
+                   help="override any config key as group.key=value (repeatable); "
+                   "'taichi-drops presets --keys' lists them")
     p.add_argument("--asr", choices=("on", "off"), default=None,
                    help="adaptive resolution in the gas (the config key asr); off: uniform")
 
@@ -150,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="Taichi backend of the cases (default cpu)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                    help="config key for every case (repeatable)")
+                    help="config key (group.key=value) for every case (repeatable)")
 
     rm = sub.add_parser("regime-map", help="redraw a sweep's regime map and table")
     rm.add_argument("dir", help="the sweep folder")

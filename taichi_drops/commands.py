@@ -33,7 +33,22 @@ def writable(out: Path, what: str = "output") -> None:
 def _init(args: argparse.Namespace):
     from . import runtime  # imports Taichi (its banner): only once the input is checked
 
+    _flat_names_note(args)
     return runtime.init(args.arch, args.fp, args.threads)
+
+
+def _flat_names_note(args: argparse.Namespace) -> None:
+    """Once the input is accepted: one line naming the flat config names given in --set or in
+    the preset file, with their group.key spelling (the flat names are deprecated)."""
+    from . import presets
+
+    notes = [config_mod.flat_note(list(config_mod.parse_set(getattr(args, "set", []))), "--set")]
+    preset = getattr(args, "preset", None)
+    if preset:
+        notes.append(config_mod.flat_note(list(config_mod.read_toml(presets.path_of(preset))),
+                                          Path(preset).name))
+    for note in filter(None, notes):
+        print(note, file=sys.stderr)
 
 
 def _overrides(args: argparse.Namespace) -> dict[str, str]:
@@ -213,6 +228,7 @@ def sweep(args: argparse.Namespace) -> int:
                           config=config_mod.to_dict(cfg),
                           t_end=args.t_end, sets=sets, threads=args.threads_per_case,
                           arch=args.arch, dir=str(root / "cases" / sw.case_name(we, x, delta))))
+    _flat_names_note(args)
     root.mkdir(parents=True, exist_ok=True)
     rows = {r["name"]: r for r in sw.load_rows(root)}
     todo = [s for s in specs if not sw.finished(s, rows)]

@@ -40,7 +40,7 @@ def printable(text: str) -> str:
 
 @dataclass(frozen=True)
 class Config:
-    # --- what is simulated -------------------------------------------------------------------
+    # --- case: what is simulated -----------------------------------------------------------------
     case: str = _f("collision", "initial layout: two drops, one drop, a square drop, or a "
                    "planar liquid sheet at rest with two free ends (Taylor-Culick)",
                    choices=CASES)
@@ -64,24 +64,15 @@ class Config:
     drop_velocity: tuple[float, float] = _f((0.0, 0.0), "case=drop: drop velocity [U]")
     mode2: float = _f(0.0, "case=drop: amplitude A of the mode-2 velocity u = A (x, -y) [U/D]",
                       -10.0, 10.0)
+    initial_pressure: str = _f("laplace", "the liquid's pressure at t = 0: laplace (each drop "
+                               "at its equilibrium sigma / R, the density raised to match "
+                               "through the equation of state) or zero (the default to "
+                               "2026-12-17)", choices=("laplace", "zero"))
     t_end: float = _f(6.0, "simulated end time [D/U]", 0.0, 1e6, lo_open=True)
+    # --- numerics: resolution and time stepping --------------------------------------------------
     quality: str = _f("draft", "resolution and box when not given: draft (20/D or 10 per small "
                       "diameter, 10 D x 6 D, uniform) or paper (D/40, 30 D x 20 D, ASR)",
                       choices=("draft", "paper", "custom"))
-    analysis_interval: float = _f(0.05, "time between outcome analyses and diagnostics rows "
-                                  "[D/U]", 0.0, 10.0, lo_open=True)
-    settle_time: float = _f(1.0, "the outcome is settled after this long without a topology "
-                            "change [D/U]", 0.0, 1e3)
-    settle_relax: float = _f(0.1, "coalescence is settled when the drop's deformation energy "
-                             "falls below this share of the energy available at the start",
-                             0.0, 1.0, lo_open=True)
-    stop_when_settled: bool = _f(True, "end the run as soon as the outcome is settled")
-    output_interval: float = _f(0.1, "time between particle snapshots in run.h5 [D/U] (taken at "
-                                "the first analysis at or after each multiple)", 0.0, 1e6,
-                                lo_open=True)
-    checkpoint_interval: float = _f(1.0, "time between checkpoints [D/U]", 0.0, 1e6,
-                                    lo_open=True)
-    # --- resolution and numerics -------------------------------------------------------------
     resolution: int = _f(20, "particles per large-drop diameter", 6, 2000)
     h_factor: float = _f(1.3, "smoothing length h = h_factor * spacing", 1.0, 2.0)
     c_sound: float = _f(10.0, "sound speed, equal in both phases [U]", 1.0, 1e4)
@@ -96,7 +87,13 @@ class Config:
                            "binds, and momentum drift 1e-2 against 7e-6 at We 53)",
                            choices=("phases", "mean"))
     skin: float = _f(0.2, "neighbour-cell margin as a fraction of the support 2h", 0.0, 1.0)
-    # --- physics terms, selectable by name ----------------------------------------------------
+    shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
+                      0.0, 2.0)
+    shift_interface: str = _f("tangential", "position shift of interface particles: full, "
+                              "tangential (normal component removed), or liquid-tangential "
+                              "(tangential for the liquid, full for the gas)",
+                              choices=("full", "tangential", "liquid-tangential"))
+    # --- physics: the terms, selectable by name --------------------------------------------------
     pressure: str = _f("riemann", "pressure force: Riemann interface pressure (SPHinXsys) or "
                        "Hu-Adams inter-particle-averaged pressure", choices=("riemann", "hu-adams"))
     dissipation: str = _f("riemann", "numerical dissipation: Riemann (SPHinXsys) or the "
@@ -144,16 +141,6 @@ class Config:
                             "momentum drift 0.2 of the small drop's with keep)",
                             choices=("remove", "keep"))
     curvature_smoothing: bool = _f(True, "smooth curvature toward interface values (|G| weights)")
-    shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
-                      0.0, 2.0)
-    shift_interface: str = _f("tangential", "position shift of interface particles: full, "
-                              "tangential (normal component removed), or liquid-tangential "
-                              "(tangential for the liquid, full for the gas)",
-                              choices=("full", "tangential", "liquid-tangential"))
-    initial_pressure: str = _f("laplace", "the liquid's pressure at t = 0: laplace (each drop "
-                               "at its equilibrium sigma / R, the density raised to match "
-                               "through the equation of state) or zero (the default to "
-                               "2026-12-17)", choices=("laplace", "zero"))
     tensile_control: float = _f(0.0, "artificial-stress coefficient eps against the tensile "
                                 "instability in liquid pairs under negative pressure (Monaghan "
                                 "2000: 0.2; 0: off)", 0.0, 2.0)
@@ -161,7 +148,7 @@ class Config:
     beta_liquid: float = _f(0.0, "Monaghan beta, liquid pairs (paper)", 0.0, 10.0)
     alpha_gas: float = _f(0.1, "Monaghan alpha, gas pairs (paper)", 0.0, 10.0)
     beta_gas: float = _f(0.2, "Monaghan beta, gas pairs (paper)", 0.0, 10.0)
-    # --- adaptive spatial resolution (paper section II.B, docs/method.md §9) --------------------
+    # --- adaptivity: adaptive spatial resolution (paper section II.B, docs/method.md §9) ---------
     asr: bool = _f(False, "adaptive resolution in the gas (on/off; off: uniform reference)")
     asr_k: float = _f(4.0, "band width K: band k is K spacings of its own size wide (eq. 19)",
                       3.0, 50.0)
@@ -179,7 +166,23 @@ class Config:
                            1.0, lo_open=True)
     asr_interval: int = _f(10, "outer steps between adaptation calls", 1, 100000)
 
-    # --- derived numbers (units D = U = rho_L = 1) --------------------------------------------
+    # --- output: what is written and when --------------------------------------------------------
+    output_interval: float = _f(0.1, "time between particle snapshots in run.h5 [D/U] (taken at "
+                                "the first analysis at or after each multiple)", 0.0, 1e6,
+                                lo_open=True)
+    checkpoint_interval: float = _f(1.0, "time between checkpoints [D/U]", 0.0, 1e6,
+                                    lo_open=True)
+    # --- analysis: the outcome and when it is settled --------------------------------------------
+    analysis_interval: float = _f(0.05, "time between outcome analyses and diagnostics rows "
+                                  "[D/U]", 0.0, 10.0, lo_open=True)
+    settle_time: float = _f(1.0, "the outcome is settled after this long without a topology "
+                            "change [D/U]", 0.0, 1e3)
+    settle_relax: float = _f(0.1, "coalescence is settled when the drop's deformation energy "
+                             "falls below this share of the energy available at the start",
+                             0.0, 1.0, lo_open=True)
+    stop_when_settled: bool = _f(True, "end the run as soon as the outcome is settled")
+
+    # --- derived numbers (units D = U = rho_L = 1) -----------------------------------------------
     @property
     def sigma(self) -> float:
         """Surface tension sigma = delta / We (We uses the small diameter, paper eq. 2)."""
@@ -312,13 +315,69 @@ def _raise():
 
 KEYS = tuple(f.name for f in fields(Config))
 
+# The keys by what they configure (the sections of :class:`Config`). Files and ``--set`` name a
+# key ``group.key``; the flat name still works with a deprecation line (the command line's).
+GROUPS: dict[str, tuple[str, ...]] = {
+    "case": KEYS[:KEYS.index("t_end") + 1],
+    "numerics": KEYS[KEYS.index("quality"):KEYS.index("shift_interface") + 1],
+    "physics": KEYS[KEYS.index("pressure"):KEYS.index("beta_gas") + 1],
+    "adaptivity": KEYS[KEYS.index("asr"):KEYS.index("asr_interval") + 1],
+    "output": ("output_interval", "checkpoint_interval"),
+    "analysis": KEYS[KEYS.index("analysis_interval"):],
+}
+GROUP_OF = {k: g for g, keys in GROUPS.items() for k in keys}
+assert tuple(GROUP_OF) == KEYS, "every config key in exactly one group, in the class's order"
+
+
+def qualified(key: str) -> str:
+    """``group.key`` of a flat key name."""
+    return f"{GROUP_OF[key]}.{key}"
+
+
+def resolve(name: str) -> tuple[str, bool]:
+    """The flat key a user's name means (``group.key`` or the deprecated flat ``key``; "-"
+    reads as "_"), and whether it was flat. Unknown names fail with a did-you-mean."""
+    key = name.replace("-", "_")
+    shown = name if len(name) <= 40 else name[:40] + "..."
+    if "." not in key:
+        if key in GROUP_OF:
+            return key, True
+        hint = difflib.get_close_matches(key, KEYS, n=1)
+        more = f" (did you mean {qualified(hint[0])!r}?)" if hint else ""
+        raise ConfigError(f"{shown}: unknown config key{more}")
+    group, key = key.split(".", 1)
+    if group not in GROUPS:
+        hint = difflib.get_close_matches(group, GROUPS, n=1)
+        more = f" (did you mean {hint[0]!r}?)" if hint else f" (groups: {', '.join(GROUPS)})"
+        raise ConfigError(f"{shown}: unknown config group {short(group)}{more}")
+    if key in GROUP_OF and GROUP_OF[key] != group:
+        raise ConfigError(f"{shown}: {key} is in group {GROUP_OF[key]} "
+                          f"(write {qualified(key)})")
+    if key not in GROUPS[group]:
+        hint = difflib.get_close_matches(key, GROUPS[group], n=1)
+        more = f" (did you mean {group + '.' + hint[0]!r}?)" if hint else ""
+        raise ConfigError(f"{shown}: unknown config key{more}")
+    return key, False
+
+
+def flat_note(names: list[str], where: str) -> str | None:
+    """The deprecation line for flat key names given in ``where`` (``--set``, a file), or
+    None when every name is qualified."""
+    flat = [n for n in names if resolve(n)[1]]
+    if not flat:
+        return None
+    pairs = ", ".join(f"{n} -> {qualified(resolve(n)[0])}" for n in flat)
+    return f"note: flat config names in {where} are deprecated; write group.key ({pairs})"
+
 
 def make(base: Config | None = None, **overrides: Any) -> Config:
     """A validated Config: ``base`` (default: the defaults) with ``overrides`` applied. A
     ``quality`` among the overrides brings its level's resolution, box and ASR setting
     (:data:`QUALITY`) beneath the other overrides: ``make(quality="paper")`` is the paper's
-    box at D/40 with ASR."""
+    box at D/40 with ASR. Keyword names are the flat keys (``make(we=53)``); ``group.key``
+    names come through a dict (``make(**{"case.we": 53})``)."""
     base = base or Config()
+    overrides = {resolve(k)[0]: v for k, v in overrides.items()}
     if "quality" in overrides:
         q = str(overrides["quality"])
         delta = overrides.get("delta", base.delta)
@@ -327,17 +386,15 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
         except (TypeError, ValueError, ZeroDivisionError):
             keys = {}  # the bad delta is reported below
         overrides = {**keys, **overrides}
-    clean = {}
-    for k, v in overrides.items():
-        key = k.replace("-", "_")
-        if key not in KEYS:
-            hint = difflib.get_close_matches(key, KEYS, n=1)
-            more = f" (did you mean {hint[0]!r}?)" if hint else ""
-            name = k if len(k) <= 40 else k[:40] + "..."
-            raise ConfigError(f"{name}: unknown config key{more}")
-        clean[key] = _coerce(key, v, getattr(Config(), key))
-    cfg = replace(base, **clean)
-    _check(cfg)
+    try:
+        clean = {k: _coerce(k, v, getattr(Config(), k)) for k, v in overrides.items()}
+        cfg = replace(base, **clean)
+        _check(cfg)
+    except ConfigError as e:  # the checks name the flat key: the message names group.key
+        key, sep, rest = str(e).partition(":")
+        if sep and key in GROUP_OF:
+            raise ConfigError(f"{qualified(key)}:{rest}") from None
+        raise
     return cfg
 
 
@@ -365,15 +422,23 @@ def quality_keys(quality: str, delta: float) -> dict[str, Any]:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """The flat keys of a preset or user TOML file (checked by :func:`make`)."""
+    """The keys of a preset or user TOML file as written: a table ``[group]`` gives
+    ``group.key`` names, a top-level key its flat (deprecated) name (checked by :func:`make`)."""
     try:
-        return tomllib.loads(Path(path).read_text())
+        data = tomllib.loads(Path(path).read_text())
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: malformed TOML ({e})") from None
     except RecursionError:
         raise ConfigError(f"{path}: malformed TOML (nested too deeply)") from None
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"{path}: cannot read ({getattr(e, 'strerror', None) or e})") from None
+    out: dict[str, Any] = {}
+    for k, v in data.items():
+        if isinstance(v, dict) and k in GROUPS:
+            out.update({f"{k}.{kk}": vv for kk, vv in v.items()})
+        else:
+            out[k] = v
+    return out
 
 
 
@@ -412,5 +477,5 @@ def choices(key: str) -> tuple:
 
 
 def docs() -> list[tuple[str, Any, str]]:
-    """(key, default, meaning) for every config key, for help texts and the README."""
-    return [(f.name, f.default, f.metadata["doc"]) for f in fields(Config)]
+    """(group.key, default, meaning) for every config key, for help texts and the README."""
+    return [(qualified(f.name), f.default, f.metadata["doc"]) for f in fields(Config)]

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import tomllib
 from pathlib import Path
+from typing import Any
 
-from .config import Config, ConfigError, make, printable, quality_keys, read_toml
+from .config import Config, ConfigError, make, printable, quality_keys, read_toml, resolve
 
 _HERE = Path(__file__).resolve().parent
 
@@ -23,9 +23,14 @@ def names() -> list[str]:
 def describe() -> list[tuple[str, str]]:
     out = []
     for n in names():
-        data = tomllib.loads((preset_dir() / f"{n}.toml").read_text())
+        data = file_keys(n)
         out.append((n, printable(str(data.get("description", "")))))
     return out
+
+
+def file_keys(name_or_path: str) -> dict[str, Any]:
+    """The config keys a preset or TOML file sets, by flat name (checked by :func:`make`)."""
+    return {resolve(k)[0]: v for k, v in read_toml(path_of(name_or_path)).items()}
 
 
 def path_of(name_or_path: str) -> Path:
@@ -50,8 +55,8 @@ def load(name_or_path: str, **overrides) -> Config:
     level given in ``overrides`` (``--quality paper``) wins over the file's own box and
     resolution (a preset's draft box is not the paper's).
     """
-    data = read_toml(path_of(name_or_path))
-    over = {k.replace("-", "_"): v for k, v in overrides.items()}
+    data = file_keys(name_or_path)
+    over = {resolve(k)[0]: v for k, v in overrides.items()}
     merged = {**data, **over}
     quality = str(merged.get("quality", "draft"))
     try:

@@ -6,7 +6,7 @@ the paper's Fig. 9 shows reflexive separation.
 
 The same checks at draft quality (20/D, 5-8x the time) are the main job itself
 (`taichi-drops --preset stretching`, `--preset coalescence --t-end 2`) and
-`taichi-drops run --we 30 --x 0 --set gap=0.2 --set box=[10,8] --t-end 5` followed by
+`taichi-drops run --we 30 --x 0 --set case.gap=0.2 --set case.box=[10,8] --t-end 5` followed by
 `taichi-drops compare`."""
 
 import json
@@ -45,7 +45,8 @@ def test_head_on_we30_sheet_spreads_and_holds_as_the_vof_reference(tmp_path):
     # 0.2 is under 2h; compare aligns the times at contact), 3.86 / 1.87 at 15/D, 3.88 / 2.03
     # at draft 20/D; one body to t = 5 at each.
     out = tmp_path / "we30"
-    rc = cli.main(["run", "--we", "30", "--x", "0", "--set", "gap=0.3", "--set", "box=[10,8]",
+    rc = cli.main(["run", "--we", "30", "--x", "0", "--set", "case.gap=0.3",
+                   "--set", "case.box=[10,8]",
                    "--resolution", "10", "--t-end", "5", "--output-interval", "0.1",
                    "--quiet", "--no-picture", "--out", str(out), "--threads", "2"])
     assert rc == 0

@@ -85,8 +85,8 @@ def test_breakup_is_the_first_split_into_two_main_fragments_after_the_merge():
 
 def test_compare_command_on_a_short_run(tmp_path):
     out = tmp_path / "we30"
-    rc = cli.main(["run", "--we", "30", "--x", "0", "--resolution", "14", "--set", "gap=0.2",
-                   "--set", "box=[6,5]", "--t-end", "0.4", "--output-interval", "0.1",
+    rc = cli.main(["run", "--we", "30", "--x", "0", "--resolution", "14", "--set", "case.gap=0.2",
+                   "--set", "case.box=[6,5]", "--t-end", "0.4", "--output-interval", "0.1",
                    "--quiet", "--out", str(out), "--threads", "2"])
     assert rc == 0
     s = json.loads((out / "summary.json").read_text())

@@ -28,12 +28,13 @@ def test_defaults_are_water_air():
     (dict(asr=True, asr_ds_max=1.5), "asr_ds_max"),
 ])
 def test_bad_values_name_the_field(bad, field):
-    with pytest.raises(ConfigError, match=f"^{field}:"):
+    name = config.qualified(field) if field in config.KEYS else field
+    with pytest.raises(ConfigError, match=f"^{name}:"):
         config.make(**bad)
 
 
 def test_did_you_mean():
-    with pytest.raises(ConfigError, match="did you mean 'resolution'"):
+    with pytest.raises(ConfigError, match=r"did you mean 'numerics\.resolution'"):
         config.make(resolutoin=20)
 
 
@@ -55,12 +56,12 @@ def _cli(*args):
 @pytest.mark.parametrize("args, needle", [
     (["--preset", "nope"], "unknown preset"),
     (["--preset", "stretching", "--we", "-3"], "we:"),
-    (["--preset", "stretching", "--set", "x=1.2"], "x:"),
+    (["--preset", "stretching", "--set", "case.x=1.2"], "x:"),
     (["--preset", "stretching", "--set", "sigmaa=1"], "unknown config key"),
     (["validate", "nothing"], "argument CASE: invalid choice"),
     (["bench", "--sizes", "ten"], "sizes:"),
     (["--preset", "stretching", "--asr", "sometimes"], "--asr"),
-    (["bench", "--case", "asr", "--set", "asr_k=1"], "asr_k:"),
+    (["bench", "--case", "asr", "--set", "adaptivity.asr_k=1"], "asr_k:"),
     (["bench", "--case", "asr", "--sim-time", "0"], "sim-time:"),
 ])
 def test_cli_bad_input_one_line_status_2(args, needle, tmp_path):
@@ -169,3 +170,44 @@ def test_a_saved_config_reads_as_it_ran():
     assert config.saved(old, t_end=3.0).t_end == 3.0
     with pytest.raises(ConfigError, match="initial_pressure"):
         config.saved({**old, "initial_pressure": "high"})
+
+
+def test_keys_are_grouped_and_take_group_dot_key_names():
+    assert sorted(config.GROUP_OF) == sorted(config.KEYS)  # each key in exactly one group
+    assert set(config.GROUPS) == {"case", "numerics", "physics", "adaptivity", "output",
+                                  "analysis"}
+    assert config.make(**{"case.we": 53, "adaptivity.asr_k": 5}).asr_k == 5.0
+    assert config.make(**{"physics.surface-tension": "none"}).sigma == 0.0
+    assert config.resolve("we") == ("we", True)  # the flat name: accepted, flagged
+    with pytest.raises(ConfigError, match=r"^physics\.we: we is in group case \(write case\.we\)"):
+        config.make(**{"physics.we": 53})
+    with pytest.raises(ConfigError, match="did you mean 'numerics'"):
+        config.make(**{"numeric.resolution": 20})
+    with pytest.raises(ConfigError, match=r"did you mean 'case\.gap'"):
+        config.make(**{"case.gapp": 0.2})
+    assert config.docs()[0][0] == "case.case"
+
+
+def test_presets_are_written_by_group_and_a_flat_file_still_loads(tmp_path):
+    for n in presets.names():
+        keys = config.read_toml(presets.path_of(n))
+        assert keys and all("." in k for k in keys), (n, keys)
+    flat = tmp_path / "flat.toml"
+    flat.write_text('we = 5.0\nx = 0.2\n[numerics]\nresolution = 12\n')
+    cfg = presets.load(str(flat))
+    assert (cfg.we, cfg.x, cfg.resolution) == (5.0, 0.2, 12)
+    assert config.flat_note(list(config.read_toml(flat)), "flat.toml") == (
+        "note: flat config names in flat.toml are deprecated; write group.key "
+        "(we -> case.we, x -> case.x)")
+
+
+def test_cli_flat_set_names_work_with_one_deprecation_line(tmp_path):
+    out = tmp_path / "k.json"
+    p = _cli("validate", "kernel", "--json", str(out), "--threads", "1", "--set", "we=20",
+             "--set", "case.x=0.1")
+    assert p.returncode == 0, p.stderr
+    notes = [ln for ln in p.stderr.splitlines() if ln.startswith("note:")]
+    assert notes == ["note: flat config names in --set are deprecated; write group.key "
+                     "(we -> case.we)"]
+    p = _cli("validate", "kernel", "--json", str(out), "--threads", "1", "--set", "case.we=20")
+    assert p.returncode == 0 and "note:" not in p.stderr, p.stderr

@@ -43,7 +43,8 @@ def _readable(out: Path) -> io.Run:
 def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path, capsys):
     out = tmp_path / "busy"
     proc = subprocess.Popen([sys.executable, "-m", "taichi_drops", *SMALL, "--t-end", "50",
-                             "--set", "stop_when_settled=false", "--checkpoint-interval", "0.05",
+                             "--set", "analysis.stop_when_settled=false",
+                             "--checkpoint-interval", "0.05",
                              "--threads", "1", "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     t0 = time.time()
@@ -53,7 +54,7 @@ def test_a_second_run_into_a_busy_folder_is_refused_and_touches_nothing(tmp_path
         time.sleep(0.5)
     ckpt = (out / "checkpoint.h5").stat().st_ino
     capsys.readouterr()
-    rc = cli.main([*SMALL, "--t-end", "50", "--set", "stop_when_settled=false",
+    rc = cli.main([*SMALL, "--t-end", "50", "--set", "analysis.stop_when_settled=false",
                    "--checkpoint-interval", "0.05", *TWO, "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1, err
@@ -208,7 +209,7 @@ def test_resume_takes_over_a_single_file_run_of_the_old_layout(tmp_path):
 
 @pytest.mark.parametrize("args, needle", [
     (["--resolution", "2000"], "resolution/box:"),
-    (["--set", "box=1e5,1e5"], "resolution/box:"),
+    (["--set", "case.box=1e5,1e5"], "resolution/box:"),
     (["--max-memory", "0.1"], "allowed by --max-memory"),
 ])
 def test_a_run_too_big_for_memory_is_refused_before_allocating(tmp_path, capsys, args, needle):
@@ -311,7 +312,7 @@ def _bad(tmp: Path, finished: Path, case: str) -> list[str]:
     if case == "render output":
         return ["render", str(finished), "-o", str(blocker / "x.mp4")]
     if case == "box inf":
-        return [*SMALL, "--set", "box=inf,5", "--out", str(tmp / "o")]
+        return [*SMALL, "--set", "case.box=inf,5", "--out", str(tmp / "o")]
     if case == "nested toml":
         f = tmp / "deep.toml"
         f.write_text("a = " + "[" * 5000 + "]" * 5000 + "\n")
@@ -328,7 +329,7 @@ def _bad(tmp: Path, finished: Path, case: str) -> list[str]:
     if case == "json path":
         return ["validate", "kernel", *TWO, "--json", str(blocker / "sub" / "v.json")]
     if case == "long value":
-        return [*SMALL, "--set", "we=" + "9" * 5000, "--out", str(tmp / "o")]
+        return [*SMALL, "--set", "case.we=" + "9" * 5000, "--out", str(tmp / "o")]
     if case == "bench reference":
         bad = tmp / "probe.py"
         bad.write_text("raise SystemExit('broken probe')\n")

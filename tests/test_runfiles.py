@@ -102,8 +102,8 @@ def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
     p = _cli("resume", str(b), "--t-end", "0.25", "--quiet", "--threads", "1")
     assert p.returncode == 0, p.stderr
     p = _cli("--preset", "stretching", "--resolution", str(cfg["resolution"]), "--set",
-             "box=3.5,2", "--set", "gap=0.5", "--set", "checkpoint_interval=0.1",
-             "--set", "initial_pressure=zero", "--t-end",  # the start of the code of then
+             "case.box=3.5,2", "--set", "case.gap=0.5", "--set", "output.checkpoint_interval=0.1",
+             "--set", "case.initial_pressure=zero", "--t-end",  # the start of the code of then
              "0.25", "--quiet", "--threads", "1", "--out", str(a))
     assert p.returncode == 0, p.stderr
     ra, rb = io.open_run(a), io.open_run(b)
@@ -124,7 +124,8 @@ def test_a_checkpoint_from_before_the_callback_loop_resumes(tmp_path):
 
 def _start(out: Path):
     return subprocess.Popen([sys.executable, "-m", "taichi_drops", *SMALL, "--t-end", "50",
-                             "--set", "stop_when_settled=false", "--output-interval", "0.05",
+                             "--set", "analysis.stop_when_settled=false",
+                             "--output-interval", "0.05",
                              "--checkpoint-interval", "0.05", "--threads", "1", "--out",
                              str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
@@ -265,8 +266,8 @@ def _toml(tmp_path, text):
 BAD = [
     (["--preset", "nope"], "unknown preset"),
     (["--set", "sigmaa=1"], "unknown config key"),
-    (["--set", "resolutoin=20"], "did you mean 'resolution'"),
-    (["--set", "resolution=many"], "resolution:"),
+    (["--set", "resolutoin=20"], "did you mean 'numerics.resolution'"),
+    (["--set", "numerics.resolution=many"], "resolution:"),
     (["--we", "0"], "we:"),
     (["--we", "-3"], "we:"),
     (["--x", "1.0"], "x:"),
@@ -276,13 +277,13 @@ BAD = [
     (["--resolution", "3"], "resolution:"),
     (["--t-end", "-1"], "t_end:"),
     (["--re", "-5"], "re:"),
-    (["--set", "gap=-1"], "gap:"),
-    (["--set", "x=nan"], "x:"),
-    (["--set", "box=0.5,0.5"], "box:"),
-    (["--set", "box=1.5,1.5"], "box:"),
-    (["--set", "box=3"], "box:"),
-    (["--set", "pressure=magic"], "pressure:"),
-    (["--set", "asr=maybe"], "asr:"),
+    (["--set", "case.gap=-1"], "gap:"),
+    (["--set", "case.x=nan"], "x:"),
+    (["--set", "case.box=0.5,0.5"], "box:"),
+    (["--set", "case.box=1.5,1.5"], "box:"),
+    (["--set", "case.box=3"], "box:"),
+    (["--set", "physics.pressure=magic"], "pressure:"),
+    (["--set", "adaptivity.asr=maybe"], "asr:"),
     (["--set", "t_end"], "--set:"),
     (["--output-interval", "0"], "output_interval:"),
     (["--checkpoint-interval", "-1"], "checkpoint_interval:"),

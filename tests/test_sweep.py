@@ -68,7 +68,7 @@ def test_plot_holds_the_markers(tmp_path):
 
 
 SWEEP = ["sweep", "--we", "20,60", "--x", "0,0.6", "--quality", "custom", "--t-end", "0.15",
-         "--set", "resolution=8", "--set", "gap=0.4", "--quiet"]
+         "--set", "numerics.resolution=8", "--set", "case.gap=0.4", "--quiet"]
 
 
 def test_tiny_sweep_on_a_local_dask_cluster(tmp_path, capfd):
@@ -118,14 +118,14 @@ def test_interrupted_case_resumes_from_its_checkpoint(tmp_path):
 
     d = tmp_path / "cases" / sweep.case_name(20, 0, 1)
     base = ["--preset", "stretching", "--we", "20", "--x", "0", "--quality", "custom",
-            "--t-end", "0.15", "--set", "resolution=8", "--set", "gap=0.4"]
+            "--t-end", "0.15", "--set", "numerics.resolution=8", "--set", "case.gap=0.4"]
     # a case stopped early (as by a killed sweep) leaves a checkpoint of its config
     assert cli.main(["run", *base, "--out", str(d / "run"), "--quiet", "--max-steps", "3"]) == 0
     t_cut = json.loads((d / "run" / "summary.json").read_text())["t"]
     cfg = presets.load("stretching", we=20, x=0, quality="custom", t_end=0.15, resolution=8,
                        gap=0.4)
     spec = dict(we=20, x=0, delta=1, preset="stretching", quality="custom", t_end=0.15,
-                sets=["resolution=8", "gap=0.4"], threads=1, arch="cpu", dir=str(d),
+                sets=["numerics.resolution=8", "case.gap=0.4"], threads=1, arch="cpu", dir=str(d),
                 config=config.to_dict(cfg))
     row = sweep.run_case(spec)
     assert row["status"] == "ok" and row["resumed"], row
@@ -141,8 +141,9 @@ def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_cha
 
     out = tmp_path / "sw"
     base = [sys.executable, "-m", "taichi_drops", "sweep", "--we", "20,40", "--x", "0",
-            "--quality", "custom", "--set", "resolution=8", "--set", "gap=0.4", "--set",
-            "stop_when_settled=false", "--set", "checkpoint_interval=0.05", "--quiet",
+            "--quality", "custom", "--set", "numerics.resolution=8", "--set", "case.gap=0.4",
+            "--set", "analysis.stop_when_settled=false",
+            "--set", "output.checkpoint_interval=0.05", "--quiet",
             "--out", str(out), "--workers", "1"]
     args = [*base, "--t-end", "0.6"]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
