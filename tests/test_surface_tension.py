@@ -147,3 +147,34 @@ def test_a_flat_sheet_thinner_than_the_support_has_no_curvature_with_same_face(a
     assert np.abs(kappa).max() < 1e-6 and np.abs(f).max() < 1e-6
     kappa, _ = frozen("all")
     assert np.abs(kappa).mean() > 3.0  # the false curvature: 9.0 at 2 across, 8.8 at 4
+
+
+@pytest.mark.parametrize("divergence", [0.0, 0.2])
+def test_the_corrected_liquid_divergence_is_exact_for_a_linear_flow_at_the_surface(divergence):
+    """u = eps (x, -y) + (div/2) (x, y) over the frozen drop: the first-order corrected sum
+    (liquid_divergence = corrected) gives d rho/dt = -rho div at every liquid particle, the
+    cut-off surface rows included, to 2e-3 of eps (what is left is the Riemann term of the gas
+    neighbours, weighted by the gas impedance share Z_G / (Z_L + Z_G) = 1.2e-3; measured
+    6.4e-4 and 1.2e-3); the plain SPH sum reads the stretching along the surface and misses the
+    compression across (the spurious tension of a stretched film; measured error up to 0.27 and
+    0.52 eps)."""
+    eps = 0.3
+    rates = {}
+    for mode in ("plain", "corrected"):
+        cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=20,
+                          liquid_divergence=mode, density_relaxation="none")
+        arrays = initial.particles(cfg)
+        d = arrays["x"] - np.array(initial.lattice_box(cfg)) / 2
+        arrays["u"] = eps * d * np.array([1.0, -1.0]) + 0.5 * divergence * d
+        st = ParticleState(len(arrays["x"]))
+        st.load(arrays)
+        sol = Solver(cfg, st)
+        sol.grid.rebuild()
+        sol.density_reinit(1)
+        sol.density_rate(0.0, 0.0)
+        s = st.snapshot()
+        liq = s["phase"] == LIQUID
+        rates[mode] = (s["drho"][liq] / s["rho"][liq] + divergence) / eps
+        surface = np.linalg.norm(d[liq], axis=1) > 0.5 - 3 * cfg.dx
+    assert np.abs(rates["corrected"]).max() < 2e-3
+    assert np.abs(rates["plain"][surface]).max() > 0.1  # the plain sum's error at the surface
