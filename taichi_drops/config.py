@@ -101,10 +101,13 @@ class Config:
                           choices=("riemann", "monaghan", "none"))
     density: str = _f("auto", "density: re-initialised by kernel sum every outer step (volume "
                       "weighted) in both phases (reinit), in the gas only with the liquid by "
-                      "continuity (reinit-gas), or continuity only; auto: reinit-gas at uniform "
+                      "continuity (reinit-gas), in the gas only where all its neighbours have "
+                      "the finest h (reinit-fine-gas: with asr, the finest layer round the "
+                      "liquid; = reinit-gas at uniform resolution), or continuity only; auto: "
+                      "reinit-gas at uniform "
                       "resolution, continuity with asr (measured, docs/validation.md: the "
                       "liquid's kernel-sum pressure noise tore the We 30 sheet)",
-                      choices=("auto", "reinit", "reinit-gas", "continuity"))
+                      choices=("auto", "reinit", "reinit-gas", "reinit-fine-gas", "continuity"))
     liquid_divergence: str = _f("plain", "velocity divergence in the liquid's continuity "
                                 "equation: plain (the SPH sum, eq. 15) or corrected (first-order "
                                 "kernel-gradient correction over liquid neighbours: exact for a "

@@ -55,7 +55,11 @@ class Solver:
         # needs the re-anchoring (continuity there: gas density 10x at contact, blow-up).
         density = cfg.density if cfg.density != "auto" else (
             "continuity" if cfg.asr else "reinit-gas")
-        self.reinit = {"continuity": 0, "reinit": 1, "reinit-gas": 2}[density]
+        self.reinit = {"continuity": 0, "reinit": 1, "reinit-gas": 2, "reinit-fine-gas": 3}[density]
+        # reinit-fine-gas: a gas particle is re-initialised only where every particle that can
+        # reach it has the finest h (hr_i = h: the finest layer round the liquid, where the gas
+        # film at contact is); the mixed sizes of the coarser bands keep continuity
+        self.h_uniform_bound = 1.0 + 1e-9
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
         self.div_corrected = cfg.liquid_divergence == "corrected"
         self.st_on = cfg.surface_tension == "csf" and self.sigma > 0.0
@@ -148,7 +152,8 @@ class Solver:
     @ti.kernel
     def density_reinit(self, reinit: ti.template()):
         """Interface flag (another phase in the cells within 2 st_support h) and, for
-        ``reinit`` 1 (both phases) or 2 (the gas only), the volume-weighted density
+        ``reinit`` 1 (both phases), 2 (the gas only) or 3 (the gas whose neighbours all have
+        the finest h), the volume-weighted density
         re-initialisation rho_i = rho0_i sum_j V0_j W_ij / sigma_0, sigma_0 the lattice sum at
         the particle's own h / sqrt(V0)."""
         P = ti.static(self.state.P)
@@ -156,7 +161,12 @@ class Solver:
             P[i].near = self.grid.other_phase_near(i, self.hs)
             if ti.static(reinit):
                 # the sum reads m, rho0 and h only, so rho can be written in the same pass
-                if ti.static(reinit == 1) or P[i].phase != LIQUID:  # 2: liquid by continuity
+                again = P[i].phase != LIQUID  # 2: liquid by continuity
+                if ti.static(reinit == 1):
+                    again = True
+                elif ti.static(reinit == 3):
+                    again = again and P[i].hr <= self.h_uniform_bound * self.h
+                if again:
                     s = 0.0
                     self.grid.for_each(i, self._t_reinit, s)
                     ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
