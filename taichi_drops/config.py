@@ -99,14 +99,16 @@ class Config:
     dissipation: str = _f("riemann", "numerical dissipation: Riemann (SPHinXsys) or the "
                           "paper's Monaghan artificial viscosity (eqs. 17-18)",
                           choices=("riemann", "monaghan", "none"))
-    density: str = _f("auto", "density: re-initialised by kernel sum every outer step (volume "
-                      "weighted) in both phases (reinit), in the gas only with the liquid by "
-                      "continuity (reinit-gas), in the gas only where all its neighbours have "
-                      "the finest h (reinit-fine-gas: with asr, the finest layer round the "
-                      "liquid; = reinit-gas at uniform resolution), or continuity only; auto: "
-                      "reinit-gas at uniform "
-                      "resolution, continuity with asr (measured, docs/validation.md: the "
-                      "liquid's kernel-sum pressure noise tore the We 30 sheet)",
+    density: str = _f("reinit-fine-gas", "density: re-initialised by kernel sum every outer "
+                      "step (volume weighted) in both phases (reinit), in the gas only with the "
+                      "liquid by continuity (reinit-gas), in the gas only where every neighbour "
+                      "has the finest h (reinit-fine-gas, the default since 2026-12-17: with "
+                      "asr the finest layer round the liquid, where the gas film at contact is, "
+                      "and continuity in the coarser bands; at uniform resolution the same as "
+                      "reinit-gas), or continuity only; auto: the rule to 2026-12-17, "
+                      "reinit-gas at uniform resolution and continuity with asr (measured, "
+                      "docs/validation.md: with asr continuity let the gas film at contact "
+                      "throw the We 30 sheet out to 4.4 D by t = 3)",
                       choices=("auto", "reinit", "reinit-gas", "reinit-fine-gas", "continuity"))
     liquid_divergence: str = _f("plain", "velocity divergence in the liquid's continuity "
                                 "equation: plain (the SPH sum, eq. 15) or corrected (first-order "
@@ -403,8 +405,8 @@ def make(base: Config | None = None, **overrides: Any) -> Config:
 
 QUALITY = {
     # draft: 20 per large diameter (at least 10 per small one) in a 10 D x 6 D box at uniform
-    # resolution (the validated reference formulation; ASR's continuity density compresses the
-    # gas film at contact, docs/validation.md). Measured (docs/validation.md, "Draft
+    # resolution (the validated reference formulation; with ASR the paper level's thin films
+    # at D/40 spray into single particles, as at uniform D/40, docs/validation.md). Measured (docs/validation.md, "Draft
     # resolution"): 10 and 15/D keep every preset's outcome label but shed up to 9 % and 19 %
     # of the liquid as debris, 20/D at most 6 %; paper: the paper's D/40 finest
     # spacing in its 30 D x 20 D box, with ASR

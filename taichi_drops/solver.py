@@ -56,9 +56,11 @@ class Solver:
         density = cfg.density if cfg.density != "auto" else (
             "continuity" if cfg.asr else "reinit-gas")
         self.reinit = {"continuity": 0, "reinit": 1, "reinit-gas": 2, "reinit-fine-gas": 3}[density]
-        # reinit-fine-gas: a gas particle is re-initialised only where every particle that can
-        # reach it has the finest h (hr_i = h: the finest layer round the liquid, where the gas
-        # film at contact is); the mixed sizes of the coarser bands keep continuity
+        # 3 (reinit-fine-gas, the default): a gas particle is re-initialised only where every
+        # particle that can reach it has the finest h (hr_i = h: at uniform resolution every
+        # gas particle, as 2; with ASR the finest layer round the liquid, where the gas film at
+        # contact is); the mixed sizes of the coarser bands keep continuity (with ASR and
+        # continuity everywhere that film threw the We 30 sheet out to 4.4 D by t = 3, VOF 3.3)
         self.h_uniform_bound = 1.0 + 1e-9
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
         self.div_corrected = cfg.liquid_divergence == "corrected"
