@@ -409,8 +409,7 @@ QUALITY = {
     # at D/40 spray into single particles, as at uniform D/40, docs/validation.md). Measured
     # (docs/validation.md, "Draft resolution"): 10 and 15/D keep every preset's outcome label
     # but shed up to 9 % and 19 % of the liquid as debris, 20/D at most 6 %; paper: the paper's
-    # D/40 finest
-    # spacing in its 30 D x 20 D box, with ASR
+    # D/40 finest spacing in its 30 D x 20 D box, with ASR
     "draft": dict(resolution=20, box=(10.0, 6.0), asr=False),
     "paper": dict(resolution=40, box=(30.0, 20.0), asr=True),
     "custom": {},
