@@ -16,7 +16,18 @@ from . import timestep
 from .config import Config
 from .initial import lattice_box
 from .sph import continuity, eos, pressure, shift, surface_tension, viscosity
-from .sph.kernel import SUPPORT, dw, dw_bar, lattice_sum_table, sigma0, w, w_bar, w_np
+from .sph.kernel import (
+    SUPPORT,
+    corrected_divergence,
+    dw,
+    dw_bar,
+    gradient_terms,
+    lattice_sum_table,
+    sigma0,
+    w,
+    w_bar,
+    w_np,
+)
 from .sph.neighbors import CellGrid
 from .state import LIQUID, ParticleState
 
@@ -379,9 +390,12 @@ class Solver:
             same = P[i].phase == P[j].phase
             plain = True
             if ti.static(self.div_corrected):
+                # the liquid's own velocity term with the first-order correction: exact for a
+                # linear u where the interface cuts the support, so a stretched film that thins
+                # reads no expansion (the gas sees the liquid through the Riemann u*: no cut)
                 if same and P[i].phase == LIQUID:
                     plain = False
-                    t = continuity.divergence_terms(P[i].u, P[j].u, d, grad, Vj)
+                    t = gradient_terms(P[i].u, P[j].u, d, grad, Vj)
                     for k in ti.static(range(8)):
                         ret[3 + k] += t[k]
             ret[0] += continuity.rate_pair(P[i].rho, Vj, P[i].u, P[j].u, P[i].p, P[j].p,
@@ -398,7 +412,7 @@ class Solver:
         With shift_coeff > 0 (last acoustic step of an outer step) the same pass also gives
         the position shift dr_i = -C h_i^2 sum_j V_j grad W_ij, applied once all sums are done.
         With ``liquid_divergence = corrected`` a liquid particle's own-phase velocity term is
-        -rho_i tr(N M^-1) (:func:`continuity.corrected_divergence`).
+        -rho_i tr(N M^-1) (:func:`kernel.corrected_divergence` of the velocity).
         """
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
@@ -407,8 +421,11 @@ class Solver:
             P[i].drho = s[0]
             if ti.static(self.div_corrected):
                 if P[i].phase == LIQUID:
+                    # where M is nearly singular (a chain one particle thick, whose strain
+                    # across is not resolved) the divergence is 0, the incompressible limit
                     t = ti.Vector([s[3 + k] for k in ti.static(range(8))])
-                    P[i].drho -= P[i].rho * continuity.corrected_divergence(t)
+                    div, _ = corrected_divergence(t)
+                    P[i].drho -= P[i].rho * div
             dr = -shift_coeff * P[i].h * P[i].h * ti.Vector([s[1], s[2]])
             if ti.static(self.shift_tangential == 1) or (
                     ti.static(self.shift_tangential == 2) and P[i].phase == LIQUID):

@@ -28,7 +28,7 @@ def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, plain, grad, dwr,
     pressure relaxation rho_i V_j (p_i - p_j)(Z_i + Z_j)/(Z_i^2 + Z_j^2) dW/dr for
     relax_mode 2 (all pairs) or 1 (same-phase pairs only; 0: none). With ``plain`` false the
     same-phase velocity term is left out (the caller adds the corrected divergence instead,
-    :func:`corrected_divergence`). Across the interface the
+    :func:`kernel.corrected_divergence`). Across the interface the
     pressure jump is the Laplace jump that surface tension holds, so relaxing it there works
     against the capillary force (measured: docs/validation.md).
     """
@@ -47,30 +47,3 @@ def rate_pair(rho_i, Vj, ui, uj, pi, pj, Zi, Zj, same, plain, grad, dwr,
             relax = (pi - pj) * (Zi + Zj) / (Zi * Zi + Zj * Zj) * dwr
     return rho_i * Vj * (div + relax)
 
-
-@ti.func
-def divergence_terms(ui, uj, d, grad, Vj):
-    """Terms of the corrected divergence: N = sum V_j (u_j - u_i) (x) grad W and
-    M = sum V_j (x_j - x_i) (x) grad W, row-major, as one 8-vector (d = x_i - x_j)."""
-    du = (uj - ui) * Vj
-    dx = -d * Vj
-    return ti.Vector([du[0] * grad[0], du[0] * grad[1], du[1] * grad[0], du[1] * grad[1],
-                      dx[0] * grad[0], dx[0] * grad[1], dx[1] * grad[0], dx[1] * grad[1]])
-
-
-@ti.func
-def corrected_divergence(t):
-    """div u_i = tr(N M^-1) from :func:`divergence_terms` (first-order kernel-gradient
-    correction, Bonet & Lok 1999): exact for a linear velocity whatever the neighbour set, so a
-    particle whose support the interface cuts off still reads the thinning of a stretched film,
-    where the plain sum -tr N sees the stretching along it and misses the compression across
-    (reads expansion; docs/validation.md). Where M is nearly singular (det M < 0.025 (tr M)^2:
-    a chain one particle thick, whose strain across is not resolved) the divergence is taken as
-    0, the incompressible limit. Only the liquid uses it: the gas sees the liquid through the
-    Riemann velocity, so its support is never cut."""
-    trm = t[4] + t[7]
-    det = t[4] * t[7] - t[5] * t[6]
-    out = 0.0
-    if trm > 0.0 and det > 0.025 * trm * trm:
-        out = (t[0] * t[7] - t[1] * t[6] - t[2] * t[5] + t[3] * t[4]) / det
-    return out

@@ -53,6 +53,31 @@ def dw_bar(r, hi, hj):
     return 0.5 * (dw(r, hi) + dw(r, hj))
 
 
+@ti.func
+def gradient_terms(fi, fj, d, grad, Vj):
+    """One neighbour's part of the first-order corrected gradient of a vector field f (Bonet &
+    Lok 1999): N = sum V_j (f_j - f_i) (x) grad W and M = sum V_j (x_j - x_i) (x) grad W,
+    row-major, as one 8-vector (d = x_i - x_j). grad f = N M^-1, exact for a linear f."""
+    df = (fj - fi) * Vj
+    dx = -d * Vj
+    return ti.Vector([df[0] * grad[0], df[0] * grad[1], df[1] * grad[0], df[1] * grad[1],
+                      dx[0] * grad[0], dx[0] * grad[1], dx[1] * grad[0], dx[1] * grad[1]])
+
+
+@ti.func
+def corrected_divergence(t):
+    """(tr(N M^-1), valid) from the sums of :func:`gradient_terms`: the divergence of f, valid
+    where M is far from singular (det M > 0.025 (tr M)^2; a one-sided or one-row neighbour set
+    is not)."""
+    trm = t[4] + t[7]
+    det = t[4] * t[7] - t[5] * t[6]
+    out = 0.0
+    ok = trm > 0.0 and det > 0.025 * trm * trm
+    if ok:
+        out = (t[0] * t[7] - t[1] * t[6] - t[2] * t[5] + t[3] * t[4]) / det
+    return out, ok
+
+
 def w_np(r: np.ndarray, h: float) -> np.ndarray:
     """Host (numpy) copy of eq. (12) for tests and set-up sums."""
     s = np.asarray(r, dtype=float) / h

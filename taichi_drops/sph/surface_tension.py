@@ -25,7 +25,7 @@ equals sigma times the force-weighted liquid curvature to 0.1-0.2 % at 10, 20 an
 import numpy as np
 import taichi as ti
 
-from .kernel import w_np
+from .kernel import corrected_divergence, gradient_terms, w_np
 
 
 @ti.func
@@ -52,12 +52,9 @@ def colour_gradient_pair(Vi, Vj, ci, cj, grad, hu_adams: ti.template()):
 
 @ti.func
 def curvature_terms(ni, nj, d, grad, Vj):
-    """Pass 2 terms: N = sum (n_j - n_i) (x) gradW V_j and M = sum (x_j - x_i) (x) gradW V_j,
-    row-major, as one 8-vector (d = x_i - x_j)."""
-    dn = (nj - ni) * Vj
-    dx = -d * Vj
-    return ti.Vector([dn[0] * grad[0], dn[0] * grad[1], dn[1] * grad[0], dn[1] * grad[1],
-                      dx[0] * grad[0], dx[0] * grad[1], dx[1] * grad[0], dx[1] * grad[1]])
+    """Pass 2 terms: N = sum (n_j - n_i) (x) gradW V_j and M = sum (x_j - x_i) (x) gradW V_j
+    (:func:`kernel.gradient_terms` of the normals)."""
+    return gradient_terms(ni, nj, d, grad, Vj)
 
 
 @ti.func
@@ -82,9 +79,9 @@ def curvature_from_terms(t, corrected: ti.template()):
     if ok:
         k = -2.0 * trn / trm
         if ti.static(corrected):
-            det = t[4] * t[7] - t[5] * t[6]
-            if det > 0.025 * trm * trm:
-                k = -(t[0] * t[7] - t[1] * t[6] - t[2] * t[5] + t[3] * t[4]) / det
+            div, full = corrected_divergence(t)
+            if full:
+                k = -div
     return k, ok
 
 
