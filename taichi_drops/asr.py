@@ -18,6 +18,15 @@ One call of :meth:`Adapter.adapt` (every ``asr_interval`` outer steps, on a fres
    the end, and the host grows the pool first when it sees the count would not fit);
 6. compaction of the pool (merged-away records removed).
 Mass, momentum and volume are conserved by every event (to round-off). Physics only: no IO.
+
+Thin liquid (``thin_levels`` > 0, with or without the gas bands): a liquid particle's reference
+mass follows the local thickness H of the liquid round it, measured gas to gas: the nearest gas
+particle at a, the nearest in the opposite cone (half-angle 25 degrees: a rim or a drop
+thicker than the bound is not read as thin along a chord) at b, H = a + b - dS_0 (the gas
+centres sit half a gas spacing outside the surfaces). Where H < N dS_l (N = ``thin_across``
+particles of level l, dS_l = dS_0 / sqrt(2)^l) the particle is split, level by level up to
+``thin_levels``; where even H / 1.3 needs no finer level, pairs of the same drop merge back.
+The liquid's h is h_factor sqrt(m / rho_0).
 """
 
 import taichi as ti
@@ -25,11 +34,16 @@ import taichi as ti
 from .bands import fine_offset
 from .config import Config
 from .sph import shift
-from .sph.kernel import dw_bar
+from .sph.kernel import SUPPORT, dw_bar, w
 from .sph.neighbors import CellGrid, min_image
 from .state import GAS, LIQUID, ParticleState
 
 NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag``
+# thin liquid: the levels halve the mass exactly, so a merge threshold between 0.5 and 1 (the
+# gas's gamma_m = 0.5 would miss an exact half) and the split threshold gamma_s suit any level
+LIQUID_GAMMA_M = 0.7
+THIN_HYSTERESIS = 1.3  # merge back only where the liquid is this much thicker than needed
+THIN_CONE_COS = 0.9  # cosine of the half-angle of the cone across the liquid (25 degrees)
 
 
 @ti.data_oriented
@@ -48,6 +62,13 @@ class Adapter:
         self.gm = float(cfg.asr_gamma_m)
         self.lam = float(cfg.asr_lambda)
         self.rho_g = float(cfg.rho_gas)
+        self.gas_bands = bool(cfg.asr)  # off: the gas keeps dS_0 (thin-liquid refinement only)
+        self.thin = int(cfg.thin_levels)
+        self.thin_n = float(cfg.thin_across)
+        # reach of the thickness search: H up to THIN_HYSTERESIS N dS_0, in units of the
+        # finest h (the pair test of for_each_within scales with max(h_i, h_j))
+        self.thin_r = (THIN_HYSTERESIS * self.thin_n + 1.0) * self.ds0
+        self.thin_scale = self.thin_r / (2.0 * self.hf * self.ds0 / 2.0 ** (0.5 * self.thin))
         # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
         # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
         # h only at the interface, where h is uniform, and the kernel tail they could miss there
@@ -59,6 +80,7 @@ class Adapter:
         self.partner = ti.field(ti.i32, cap)
         self.sep = ti.Vector.field(2, float, cap)
         self.counts = ti.field(ti.i32, 4)  # splits wanted, splits done, merges, live records
+        self.thick = ti.field(float, cap)  # thin liquid: local thickness H [D]
         self.ke_loss = ti.field(float, ())
 
     # ---- eq. 19-20 in kernels -----------------------------------------------------------
@@ -97,14 +119,18 @@ class Adapter:
         for i in range(self.state.n_active[None]):
             d = 0.0
             if P[i].phase == GAS:
-                d2 = big
-                for k in range(self.n_iface[None]):
-                    s = min_image(P[i].x - self.iface[k], self.grid.box)
-                    d2 = ti.min(d2, s.dot(s))
-                d = ti.sqrt(d2)
+                if ti.static(self.gas_bands):
+                    d2 = big
+                    for k in range(self.n_iface[None]):
+                        s = min_image(P[i].x - self.iface[k], self.grid.box)
+                        d2 = ti.min(d2, s.dot(s))
+                    d = ti.sqrt(d2)
                 ds = self.band_spacing(d)
                 P[i].mr = self.rho_g * ds * ds
                 P[i].h = self.ramp_h(d)
+            elif ti.static(self.thin):
+                P[i].mr = P[i].m  # set by _liquid_targets before a classification
+                P[i].h = self.hf * ti.sqrt(P[i].m / P[i].rho0)
             else:
                 P[i].mr = self.ds0 * self.ds0  # rho_L = 1
                 P[i].h = self.hf * self.ds0
@@ -128,6 +154,86 @@ class Adapter:
         for i in range(self.state.n_active[None]):
             P[i].hr = P[i].aux
 
+    # ---- thin liquid: thickness and reference masses ---------------------------------------
+    @ti.func
+    def _t_gas_side(self, i, j, d, r, ret: ti.template()):
+        """ret = (distance of the nearest gas particle, sum W d, sum W r) over the gas within
+        the support of dS_0 (d = x_i - x_j): the side the gas is on, smoothed over a lattice
+        step of the surface."""
+        if self.state.P[j].phase == GAS and r < SUPPORT * self.hf * self.ds0:
+            wgt = w(r, self.hf * self.ds0)
+            ret[0] = ti.min(ret[0], r)
+            ret[1] += wgt * d[0]
+            ret[2] += wgt * d[1]
+            ret[3] += wgt * r
+
+    @ti.func
+    def _t_gas_opposite(self, i, j, d, r, ret: ti.template()):
+        """ret[0] = distance of the nearest gas particle in the cone (half-angle 25 degrees)
+        round ret[1:3] (the unit vector from the gas side through i)."""
+        if self.state.P[j].phase == GAS and r < ret[0]:
+            if -d[0] * ret[1] - d[1] * ret[2] > THIN_CONE_COS * r:
+                ret[0] = r
+
+    @ti.func
+    def _t_liquid_mean(self, i, j, d, r, ret: ti.template()):
+        if self.state.P[j].phase == LIQUID:
+            ret += ti.Vector([ti.min(self.thick[j], self.thin_r), 1.0])
+
+    @ti.func
+    def _level(self, H):
+        """The thin-liquid level that puts N particles across a thickness H (0 ... thin)."""
+        lv = 0
+        if H < self.thin_n * self.ds0:
+            lv = self.thin
+            if H > 0.0:
+                lv = ti.min(lv, ti.cast(ti.ceil(2.0 * ti.log(self.thin_n * self.ds0 / H)
+                                                / ti.log(2.0) - 1e-9), ti.i32))
+        return lv
+
+    @ti.kernel
+    def _liquid_targets(self):
+        """H of every liquid particle, then its reference mass: the level H needs where the
+        particle is coarser, the level H / 1.3 needs where it is finer, else its own mass.
+        H is the mean over the liquid within the support of the gas-to-gas thickness (capped
+        at the search reach): one particle standing out of a surface has gas on two sides,
+        but its neighbours do not."""
+        P = ti.static(self.state.P)
+        R = self.thin_r
+        for i in range(self.state.n_active[None]):
+            if P[i].phase == LIQUID:
+                H = R
+                side = ti.Vector([R, 0.0, 0.0, 0.0])
+                self.grid.for_each_within(i, ti.static(self.thin_scale), self._t_gas_side, side)
+                a = side[0]
+                e = ti.Vector([side[1], side[2]])
+                if a < R and e.norm() < 0.1 * side[3]:
+                    H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
+                elif a < R:
+                    opp = ti.Vector([R, e[0] / e.norm(), e[1] / e.norm()])
+                    self.grid.for_each_within(i, ti.static(self.thin_scale),
+                                              self._t_gas_opposite, opp)
+                    if opp[0] < R:
+                        H = a + opp[0] - self.ds0
+                self.thick[i] = H
+        for i in range(self.state.n_active[None]):
+            if P[i].phase == LIQUID:
+                acc = ti.Vector([0.0, 0.0])
+                self.grid.for_each(i, self._t_liquid_mean, acc)
+                P[i].aux = acc[0] / acc[1]
+        for i in range(self.state.n_active[None]):
+            if P[i].phase == LIQUID:
+                H = P[i].aux
+                self.thick[i] = H
+                m0 = self.ds0 * self.ds0 * P[i].rho0
+                mr_split = m0 / ti.pow(2.0, ti.cast(self._level(H), float))
+                mr_merge = m0 / ti.pow(2.0, ti.cast(self._level(H / THIN_HYSTERESIS), float))
+                P[i].mr = P[i].m
+                if P[i].m / mr_split > self.gs:
+                    P[i].mr = mr_split
+                elif P[i].m / mr_merge < LIQUID_GAMMA_M:
+                    P[i].mr = mr_merge
+
     # ---- 3: classification -------------------------------------------------------------
     @ti.kernel
     def _classify(self):
@@ -135,21 +241,26 @@ class Adapter:
         self.counts[0] = 0
         for i in range(self.state.n_active[None]):
             P[i].flag = NONE
-            if P[i].phase == GAS:
+            if P[i].phase == GAS or ti.static(self.thin > 0):
                 ratio = P[i].m / P[i].mr
+                gm = self.gm
+                if P[i].phase == LIQUID:
+                    gm = LIQUID_GAMMA_M
                 if ratio > self.gs:
                     P[i].flag = SPLIT
                     ti.atomic_add(self.counts[0], 1)
-                elif ratio < self.gm:
+                elif ratio < gm:
                     P[i].flag = MERGE
 
     @ti.func
     def _t_nearest(self, i, j, d, r, ret: ti.template()):
-        """ret = (r, j, d_x, d_y) of the nearest eligible neighbour: same phase; for a merge
-        candidate, another merge candidate."""
+        """ret = (r, j, d_x, d_y) of the nearest eligible neighbour: same phase (and same drop
+        of origin for the liquid); for a merge candidate, another merge candidate (in the
+        liquid one of the same level, so that the masses stay dS_0^2 / 2^l)."""
         P = ti.static(self.state.P)
-        if j != i and P[j].phase == P[i].phase and r < ret[0]:
-            if P[i].flag != MERGE or P[j].flag == MERGE:
+        if j != i and P[j].phase == P[i].phase and P[j].tag == P[i].tag and r < ret[0]:
+            if P[i].flag != MERGE or (P[j].flag == MERGE and (
+                    P[i].phase == GAS or ti.abs(P[i].m - P[j].m) < 1e-6 * P[i].m)):
                 ret = ti.Vector([r, ti.cast(j, float), d[0], d[1]])
 
     @ti.kernel
@@ -203,6 +314,10 @@ class Adapter:
                     e = ti.Vector([1.0, 0.0])
                     if s.norm() > 0.0:
                         e = ti.Vector([-s[1], s[0]]) / s.norm()  # perpendicular to r_iq
+                    if ti.static(self.thin > 0):
+                        nv = P[i].n
+                        if P[i].phase == LIQUID and nv.norm() > 0.5:
+                            e = ti.Vector([-nv[1], nv[0]])  # along the surface, not out of it
                     ds = ti.sqrt(P[i].m / P[i].rho)
                     off = 0.5 * self.lam * ds * e  # eq. (22)
                     P[i].m *= 0.5  # eq. (21)
@@ -236,7 +351,8 @@ class Adapter:
     def resolve(self) -> None:
         """Steps 1-3 without events: distances, bands, h, m_r and the search reach bound."""
         self.grid.rebuild()
-        self._interface_list()
+        if self.gas_bands:
+            self._interface_list()
         self._distance_and_bands()
         self._tighten_reach()
 
@@ -244,6 +360,8 @@ class Adapter:
         """One adaptation call. Returns the event counts, or None (nothing done) when the
         splits would not fit in the pool: the caller grows it and calls again."""
         self.resolve()
+        if self.thin:
+            self._liquid_targets()
         self._classify()
         wanted = int(self.counts[0])
         if self.state.n + wanted > self.state.capacity:

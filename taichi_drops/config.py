@@ -169,6 +169,13 @@ class Config:
                             lo_open=True, hi_open=True)
     asr_lambda: float = _f(0.6, "daughter separation lambda, in parent spacings (eq. 22)", 0.0,
                            1.0, lo_open=True)
+    thin_levels: int = _f(0, "refinement levels of the liquid where it is thin (each level "
+                          "splits a particle in two: spacing / sqrt 2); works with asr on or "
+                          "off (off: the gas stays uniform); 0: off", 0, 3)
+    thin_across: float = _f(6.0, "thin liquid: refine where the local thickness (gas to gas "
+                            "across the liquid) is under this many particle spacings of the "
+                            "current level; merge back where it is 1.3 times thicker",
+                            2.0, 20.0)
     asr_interval: int = _f(10, "outer steps between adaptation calls", 1, 100000)
 
     # --- output: what is written and when --------------------------------------------------------

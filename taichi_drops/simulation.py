@@ -61,7 +61,7 @@ class Simulation:
         self.state.load(arrays)
         self._build()
         self.asr_audit: list[list[float]] | None = None  # set to [] to audit every ASR call
-        if self.adapter is not None and restore is None:
+        if self.cfg.asr and restore is None:
             self.adapter.relax(relax_iterations)
         self._zero_clock()
         if restore is not None:
@@ -97,7 +97,8 @@ class Simulation:
         self.solver.set_inputs(cfg)
         if self.adapter is not None:
             self.adapter.cfg = cfg
-            self.adapter.relax(relax_iterations)
+            if cfg.asr:
+                self.adapter.relax(relax_iterations)
         self._zero_clock()
         return True
 
@@ -121,7 +122,8 @@ class Simulation:
         """Solver, totals and adapter for the current pool."""
         self.solver = Solver(self.cfg, self.state)
         self.totals = Totals(self.state)
-        self.adapter = Adapter(self.cfg, self.state, self.solver.grid) if self.cfg.asr else None
+        adaptive = self.cfg.asr or self.cfg.thin_levels > 0
+        self.adapter = Adapter(self.cfg, self.state, self.solver.grid) if adaptive else None
 
     def checkpoint(self, callbacks: Sequence[Callback] = ()) -> tuple[dict[str, np.ndarray],
                                                                      dict]:

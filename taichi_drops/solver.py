@@ -40,9 +40,11 @@ class Solver:
         self.cfg = cfg
         self.state = state
         self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
-        # without adaptive resolution every particle has h = cfg.h: the grid's scan and the
-        # kernel averages (eqs. 13-14) are specialised for it at compile time
-        self.uniform_h = not cfg.asr
+        # without adaptive resolution (of the gas or of thin liquid) every particle has
+        # h = cfg.h: the grid's scan and the kernel averages (eqs. 13-14) are specialised for it
+        # at compile time; with it the cells stay sized for cfg.h (thin-liquid particles are
+        # few, and the reach of a finer one is covered by the same cells)
+        self.uniform_h = not (cfg.asr or cfg.thin_levels > 0)
         self.h = float(cfg.h)
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin,
                              variable_h=not self.uniform_h)
@@ -94,7 +96,7 @@ class Solver:
                                  "liquid-tangential": 2}[cfg.shift_interface]
         self.net_fix = self.st_on and cfg.csf_net_force == "remove"
         self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
-        self.stats = [ti.field(float, ()) for _ in range(8)]
+        self.stats = [ti.field(float, ()) for _ in range(10)]
 
     def set_inputs(self, cfg: Config) -> None:
         """Take sigma and the viscosities of ``cfg`` (its other keys must be the compiled ones:
@@ -448,9 +450,11 @@ class Solver:
     def _reduce_stats(self):
         P = ti.static(self.state.P)
         S = ti.static(self.stats)
-        for k in ti.static(range(8)):
+        for k in ti.static(range(10)):
             S[k][None] = 0.0
         S[3][None] = 1e30
+        S[8][None] = 1e30
+        S[9][None] = 1e30
         for i in range(self.state.n_active[None]):  # 0-d targets: thread-local reductions
             ti.atomic_max(S[0][None], P[i].u.norm())
             ti.atomic_max(S[1][None], P[i].a.norm())
@@ -464,14 +468,17 @@ class Solver:
             dev = ti.abs(P[i].rho / P[i].rho0 - 1.0)
             if P[i].phase == LIQUID:
                 ti.atomic_max(S[5][None], dev)
+                ti.atomic_min(S[8][None], P[i].h)
             else:
                 ti.atomic_max(S[6][None], dev)
+                ti.atomic_min(S[9][None], P[i].h)
 
     def step_stats(self) -> dict[str, float]:
         self._reduce_stats()
         s = [float(f[None]) for f in self.stats]
         return dict(u_max=s[0], a_max=s[1], f_max=s[2], h_min=s[3], nu_max=s[4],
-                    rho_dev_liquid=s[5], rho_dev_gas=s[6], nonfinite=int(s[7]))
+                    rho_dev_liquid=s[5], rho_dev_gas=s[6], nonfinite=int(s[7]),
+                    h_min_liquid=s[8], h_min_gas=s[9])
 
     # ------------------------------------------------------------------------------------
     def prepare(self) -> dict[str, float]:

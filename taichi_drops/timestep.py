@@ -15,8 +15,9 @@ def limits(cfg: Config, sigma: float, c: float,
               Dt <= 0.125 h^2 / nu_max ("viscous") and 0.25 sqrt(rho_bar h^3 / (2 pi sigma))
               ("capillary", Brackbill et al., mean density);
     acoustic: dt = cfl_acoustic h / (c + |u|max) ("acoustic") and
-              cfl_acoustic h / sqrt(2 pi sigma / (rho0_k h)) for each phase ("capillary-liquid",
-              "capillary-gas": the gas capillary speed usually binds); with
+              cfl_acoustic h_k / sqrt(2 pi sigma / (rho0_k h_k)) for each phase, h_k the
+              phase's smallest h ("capillary-liquid", "capillary-gas": the gas capillary speed
+              usually binds; thin-liquid refinement makes the liquid's h smaller only); with
               capillary_dt = "mean" only the outer capillary limit applies: a capillary wave
               carries the inertia of both phases, and the CSF acceleration of a gas particle
               is 2 F / (rho_i + rho_j), the liquid's, not F / rho_G.
@@ -33,8 +34,10 @@ def limits(cfg: Config, sigma: float, c: float,
         lim["capillary"] = 0.25 * math.sqrt(rho_bar * h**3 / (2 * math.pi * sigma))
     lim["acoustic"] = cfg.cfl_acoustic * h / (c + stats["u_max"])
     if sigma > 0 and cfg.capillary_dt == "phases":
-        for name, rho0 in (("capillary-liquid", 1.0), ("capillary-gas", cfg.rho_gas)):
-            lim[name] = cfg.cfl_acoustic * h / math.sqrt(2 * math.pi * sigma / (rho0 * h))
+        for name, rho0, hk in (("capillary-liquid", 1.0, stats.get("h_min_liquid", h)),
+                               ("capillary-gas", cfg.rho_gas, stats.get("h_min_gas", h))):
+            hk = min(hk, 1e30)  # a pool without that phase
+            lim[name] = cfg.cfl_acoustic * hk / math.sqrt(2 * math.pi * sigma / (rho0 * hk))
     Dt = min(v for k, v in lim.items() if k in OUTER)
     dt = min(v for k, v in lim.items() if k not in OUTER)
     return Dt, min(dt, Dt), lim

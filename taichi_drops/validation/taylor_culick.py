@@ -81,7 +81,7 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
         if t > 0:
             sim.run(t * tau)
         frags = sim.fragments()  # sets every record's fragment label
-        s = sim.snapshot(("x", "phase", "label"))
+        s = sim.snapshot(("x", "phase", "label", "m", "rho0"))
         liq = s["phase"] == LIQUID
         labels, counts = np.unique(s["label"][liq], return_counts=True)
         body = liq & (s["label"] == labels[np.argmax(counts)])  # the largest body
@@ -89,10 +89,13 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
         ts.append(t)
         half.append(0.5 * (xs.max() - xs.min()) / H)
         # the rim's centre, both ends folded together: the thickness of one end per bin of
-        # one spacing along |x - centre| (particles x dx^2 / dx / 2 ends; three-bin mean)
+        # one spacing along |x - centre| (particle areas m / rho0 / dx / 2 ends: thin-liquid
+        # refinement makes the areas unequal; three-bin mean)
         ax = np.abs(s["x"][body, 0] - centre[0])
         edges = np.arange(0.0, ax.max() + 2 * dx, dx)
-        thick = np.convolve(np.histogram(ax, edges)[0] * 0.5 * dx, np.ones(3) / 3, "same")
+        area = s["m"][body] / s["rho0"][body]
+        thick = np.convolve(np.histogram(ax, edges, weights=area)[0] * 0.5 / dx, np.ones(3) / 3,
+                            "same")
         rim_x.append(_rim_centre(thick, 0.5 * (edges[:-1] + edges[1:]), H) / H)
         if t_rupture is None and sum(1 for f in frags if f.n >= 5) >= 2:
             t_rupture = t

@@ -1,0 +1,87 @@
+"""Thin-liquid refinement (adaptivity.thin_levels): the liquid is split where it is thin and
+merged back where it is thick, with mass (per drop) and momentum kept to round-off."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from taichi_drops import config
+from taichi_drops.asr import Adapter
+from taichi_drops.simulation import Simulation
+
+
+def _sheet(**kw) -> Simulation:
+    # a planar sheet 2 particles thick (H = 0.1 D at 20 per D), 24 H long, at rest
+    cfg = config.make(case="sheet", sheet=(2.4, 0.1), box=(3.0, 0.8), resolution=20, we=30.0,
+                      thin_levels=2, **kw)
+    return Simulation(cfg)
+
+
+def _totals(s: dict) -> dict:
+    liq = s["phase"] == 1
+    return dict(n_liquid=int(liq.sum()), mass_liquid=float(s["m"][liq].sum()),
+                mass_gas=float(s["m"][~liq].sum()),
+                momentum=(s["m"][:, None] * s["u"]).sum(0))
+
+
+def test_a_thin_sheet_is_refined_level_by_level_with_mass_and_momentum_kept():
+    sim = _sheet()
+    s = sim.snapshot()
+    rng = np.random.default_rng(1)
+    s["u"] = rng.normal(0.0, 0.1, s["u"].shape)  # momentum to keep through the events
+    sim.state.load(s)
+    before = _totals(s)
+    ds0 = sim.cfg.dx
+    res = [sim.adapt() for _ in range(3)]
+    t = sim.snapshot()
+    after = _totals(t)
+    # H = 2 dS_0 < 6 dS_0 (thin_across): level 2 (4 particles of a quarter mass for one),
+    # one level per call, then nothing more to do
+    assert [r["split"] for r in res] == [96, 192, 0], res
+    assert after["n_liquid"] == 4 * before["n_liquid"]
+    liq = t["phase"] == 1
+    assert np.allclose(t["m"][liq], ds0 * ds0 / 4, rtol=1e-12, atol=0)
+    assert np.allclose(t["h"][liq], sim.cfg.h / 2, rtol=1e-12, atol=0)
+    assert abs(after["mass_liquid"] - before["mass_liquid"]) <= 1e-12 * before["mass_liquid"]
+    assert after["mass_gas"] == before["mass_gas"]  # the gas is left alone (asr off)
+    assert np.allclose(after["momentum"], before["momentum"], rtol=0, atol=1e-14)
+    assert len(np.unique(t["pid"])) == sim.n
+
+
+def test_the_sheet_thickness_is_measured_gas_to_gas():
+    sim = _sheet()
+    sim.adapter.resolve()
+    sim.adapter._liquid_targets()
+    s = sim.snapshot(("phase",))
+    H = sim.adapter.thick.to_numpy()[:sim.n][s["phase"] == 1]
+    # the sheet's middle (away from the two ends): 2 dS_0 to within half a spacing
+    mid = H < 0.9 * sim.adapter.thin_r
+    assert mid.mean() > 0.9
+    assert np.median(H[mid]) == pytest.approx(0.1, abs=0.5 * sim.cfg.dx)
+
+
+def test_a_drop_is_not_thin_and_a_refined_sheet_merges_back_where_thick_enough():
+    drop = Simulation(config.make(case="drop", box=(3.0, 3.0), resolution=20, we=10.0,
+                                  thin_levels=2))
+    res = drop.adapt()
+    assert res["split"] == 0 and res["merge"] == 0  # 20 particles across: not thin
+
+    sim = _sheet()
+    for _ in range(2):
+        sim.adapt()
+    before = _totals(sim.snapshot())
+    # with 2 particles across enough, the quarter-mass particles of the 2 dS_0 sheet are a
+    # level finer than H / 1.3 needs: pairs merge back to half masses
+    cfg = dataclasses.replace(sim.cfg, thin_across=2.0)
+    sim.cfg = cfg
+    sim.adapter = Adapter(cfg, sim.state, sim.solver.grid)
+    res = sim.adapt()
+    t = sim.snapshot()
+    after = _totals(t)
+    assert res["merge"] > 0.8 * before["n_liquid"] / 2, res
+    assert after["n_liquid"] == before["n_liquid"] - res["merge"]
+    assert abs(after["mass_liquid"] - before["mass_liquid"]) <= 1e-12 * before["mass_liquid"]
+    liq = t["phase"] == 1
+    ds0 = cfg.dx
+    assert np.all(np.isclose(t["m"][liq], ds0 * ds0 / 4) | np.isclose(t["m"][liq], ds0 * ds0 / 2))
