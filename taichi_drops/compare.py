@@ -38,7 +38,7 @@ def run_series(path: str | Path) -> dict:
     rows, frags = [], []
     shift = float(cfg.get("gap", refs.GAP)) - refs.GAP
     for snap in run:
-        frags = shape.fragments(snap, box)
+        frags = shape.fragments(snap, box, m_base=dx * dx)  # rho_L = 1
         rows.append(shape.row(snap["t"] - shift, frags))
     series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
     return dict(config=cfg, series=series, frags=frags, shift=shift, box=box,

@@ -270,7 +270,8 @@ class Simulation:
         """The liquid-fragment labeler of the current pool (rebuilt after the pool grows)."""
         lab = getattr(self, "_labeler", None)
         if lab is None or lab.state is not self.state:
-            lab = self._labeler = FragmentLabeler(self.state, self.solver.grid)
+            lab = self._labeler = FragmentLabeler(self.state, self.solver.grid,
+                                                  m_base=self.cfg.dx ** 2)  # rho_L = 1
         return lab
 
     def fragments(self) -> list[Fragment]:

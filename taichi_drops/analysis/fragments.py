@@ -31,17 +31,25 @@ class Fragment:
     velocity: np.ndarray
     composition: dict[int, float]  # drop tag -> mass fraction
     ke_internal: float = 0.0  # kinetic energy in the fragment's own frame [rho_L U^2 D^2]
+    # the liquid it holds in particles of the base resolution (mass / m_base; thin-liquid
+    # refinement makes particles lighter, so the debris rule counts this, not n)
+    size: float = 0.0
 
     def row(self) -> dict:
-        return dict(mass=self.mass, area=self.area, n=self.n, centroid=self.centroid.tolist(),
+        return dict(mass=self.mass, area=self.area, n=self.n, size=self.size,
+                    centroid=self.centroid.tolist(),
                     velocity=self.velocity.tolist(), composition=self.composition,
                     ke_internal=self.ke_internal)
 
 
 @ti.data_oriented
 class FragmentLabeler:
-    def __init__(self, state: ParticleState, grid: CellGrid, link: float = 1.5):
+    def __init__(self, state: ParticleState, grid: CellGrid, link: float = 1.5,
+                 m_base: float = 0.0):
+        """``m_base``: the mass of a liquid particle at the base resolution (0: sizes are
+        particle counts)."""
         self.state = state
+        self.m_base = float(m_base)
         self.grid = grid
         self.link = float(link)
         self.changed = ti.field(ti.i32, ())
@@ -118,9 +126,10 @@ class FragmentLabeler:
         cen -= L * np.floor(cen / L)
         vel = s[:, 5:7] / mass[:, None]
         ke_int = 0.5 * (s[:, 7] - mass * (vel**2).sum(1))
+        size = mass / self.m_base if self.m_base > 0 else s[:, 0]
         out = [Fragment(float(mass[k]), float(s[k, 2]), int(s[k, 0] + 0.5), cen[k], vel[k],
                         {1: float(s[k, 8] / mass[k]), 2: float(s[k, 9] / mass[k])},
-                        float(max(ke_int[k], 0.0))) for k in range(len(roots))]
+                        float(max(ke_int[k], 0.0)), float(size[k])) for k in range(len(roots))]
         return sorted(out, key=lambda f: -f.mass)
 
     # --------------------------------------------------------------------------------------

@@ -5,7 +5,8 @@ moving +x, drop 2 on the +x side moving -x; the impact offset is across the axis
 
 Main fragments are the largest one and, if it holds at least ``major`` of the small drop's
 mass, the second largest. Liquid whose largest fragment holds less than that has shattered:
-``unsettled``, never coalescence. Fragments of fewer than ``min_n`` particles are debris
+``unsettled``, never coalescence. Fragments of fewer than ``min_n`` particles (of the base
+resolution: :attr:`Fragment.size`) are debris
 (shed single particles, reported by mass); every other fragment is a satellite.
 
 With two main fragments A (the richer in drop 1) and B, v = u_A - u_B, s = x_A - x_B:
@@ -65,12 +66,18 @@ def _offset(a: np.ndarray, b: np.ndarray, box: tuple[float, float] | None) -> np
     return d
 
 
+def is_debris(size: float, min_n: int = 5) -> bool:
+    """Fewer than ``min_n`` base-resolution particles (half a particle of slack: a size is a
+    sum of masses, not a count)."""
+    return size < min_n - 0.5
+
+
 def classify(frags: list[Fragment], m_small: float, touched: bool,
              box: tuple[float, float] | None = None, major: float = 0.5,
              min_n: int = 5) -> Outcome:
     """Classify one instant (fragments largest first, as FragmentLabeler.fragments returns)."""
-    real = [f for f in frags if f.n >= min_n]
-    debris = float(sum(f.mass for f in frags if f.n < min_n))
+    real = [f for f in frags if not is_debris(f.size, min_n)]
+    debris = float(sum(f.mass for f in frags if is_debris(f.size, min_n)))
     if not real:
         return Outcome("unsettled", 0, 0, debris, 0.0, False, "no liquid fragment")
     main = real[:1] + [f for f in real[1:2] if f.mass >= major * m_small]

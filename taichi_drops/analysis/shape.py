@@ -15,15 +15,16 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .outcome import MAIN_SHARE
+from .outcome import MAIN_SHARE, is_debris
 
 MIN_N = 5  # fragments of fewer particles are debris (as the outcome classifier)
 
 
 def fragments(snap: dict[str, np.ndarray], box: Sequence[float],
-              liquid: int = 1) -> list[dict]:
+              liquid: int = 1, m_base: float = 0.0) -> list[dict]:
     """Every liquid fragment of a snapshot (its ``fragment`` labels), largest area first:
-    area (sum m/rho), n, centroid cx, cy, velocity u, v, bounding box, drop-1 share."""
+    area (sum m/rho), n, size (the liquid in base-resolution particles of mass ``m_base``; 0:
+    the count), centroid cx, cy, velocity u, v, bounding box, drop-1 share."""
     L = np.asarray(box, float)
     liq = snap["phase"] == liquid
     x, u, m = snap["x"][liq], snap["u"][liq], snap["m"][liq]
@@ -45,7 +46,9 @@ def fragments(snap: dict[str, np.ndarray], box: Sequence[float],
         hi = (p + 0.5 * dx[s, None]).max(0)
         c = w @ p
         v = w @ u[s]
-        out.append(dict(area=float(a[s].sum()), n=int(s.sum()), cx=float(c[0]), cy=float(c[1]),
+        size = float(m[s].sum() / m_base) if m_base > 0 else float(s.sum())
+        out.append(dict(area=float(a[s].sum()), n=int(s.sum()), size=size,
+                        cx=float(c[0]), cy=float(c[1]),
                         u=float(v[0]), v=float(v[1]), xmin=float(lo[0]), xmax=float(hi[0]),
                         ymin=float(lo[1]), ymax=float(hi[1]),
                         drop1=float(w[tag[s] == 1].sum())))
@@ -56,7 +59,7 @@ def row(t: float, frags: list[dict]) -> dict:
     """One row of the series: counts and extents of the largest body."""
     total = sum(f["area"] for f in frags)
     big = frags[0] if frags else None
-    return dict(t=t, n_frag=sum(1 for f in frags if f.get("n", MIN_N) >= MIN_N),
+    return dict(t=t, n_frag=sum(1 for f in frags if not _debris(f)),
                 n_main=sum(1 for f in frags if f["area"] >= MAIN_SHARE * total),
                 ext_x_largest=big["xmax"] - big["xmin"] if big else 0.0,
                 ext_y_largest=big["ymax"] - big["ymin"] if big else 0.0,
@@ -89,10 +92,16 @@ def end_state(frags: list[dict]) -> dict:
     total = sum(f["area"] for f in frags) or 1.0
     main = [f for f in frags[:2] if f["area"] >= MAIN_SHARE * total]
     rest = frags[len(main):]
-    sat = [f for f in rest if f.get("n", MIN_N) >= MIN_N]
+    sat = [f for f in rest if not _debris(f)]
     return dict(main=main, n_satellites=len(sat),
                 satellite_share=sum(f["area"] for f in sat) / total,
-                debris_share=sum(f["area"] for f in rest if f.get("n", MIN_N) < MIN_N) / total)
+                debris_share=sum(f["area"] for f in rest if _debris(f)) / total)
+
+
+def _debris(f: dict) -> bool:
+    """A particle fragment of fewer than MIN_N base-resolution particles (a VOF region, with
+    no particle count, never is)."""
+    return is_debris(f.get("size", f.get("n", MIN_N)), MIN_N)
 
 
 def pair_main(a: list[dict], b: list[dict]) -> list[tuple[dict, dict]]:

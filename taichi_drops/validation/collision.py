@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .. import config
+from ..analysis.outcome import is_debris
 from ..diagnostics import Diagnostics
 from ..schedule import Callback
 from ..simulation import BlowUp, Simulation
@@ -36,8 +37,8 @@ def simulate(resolution: int = 20, t_end: float = 6.0, box=(8.0, 5.0), we: float
         if s.t < sample - 1e-9:
             return
         fr = s.fragments()
-        debris = sum(f.mass for f in fr if f.n < DEBRIS)
-        big = [f for f in fr if f.n >= DEBRIS]
+        debris = sum(f.mass for f in fr if is_debris(f.size, DEBRIS))
+        big = [f for f in fr if not is_debris(f.size, DEBRIS)]
         history.append(dict(t=round(s.t, 4), fragments=len(big), debris_fraction=debris / m_liq0,
                             sizes=[f.n for f in big][:6]))
 

@@ -18,7 +18,7 @@ mu_L / sqrt(rho_L sigma H) = 0.012), so N particles across is a resolution of 10
 N = 2 is the draft collisions' 20/D.
 
 Rupture: the first sample at which the liquid holds two or more fragments of 5 or more
-particles (the sheet pinched or tore); the speed is then fitted only up to that time and the
+particles of the base resolution (the sheet pinched or tore); the speed is then fitted only up to that time and the
 row fails.
 """
 
@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from .. import config
+from ..analysis.outcome import is_debris
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result
@@ -97,7 +98,7 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
         thick = np.convolve(np.histogram(ax, edges, weights=area)[0] * 0.5 / dx, np.ones(3) / 3,
                             "same")
         rim_x.append(_rim_centre(thick, 0.5 * (edges[:-1] + edges[1:]), H) / H)
-        if t_rupture is None and sum(1 for f in frags if f.n >= 5) >= 2:
+        if t_rupture is None and sum(1 for f in frags if not is_debris(f.size)) >= 2:
             t_rupture = t
             break
     ts_, half_ = np.array(ts), np.array(half)
