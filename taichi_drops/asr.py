@@ -157,15 +157,17 @@ class Adapter:
     # ---- thin liquid: thickness and reference masses ---------------------------------------
     @ti.func
     def _t_gas_side(self, i, j, d, r, ret: ti.template()):
-        """ret = (distance of the nearest gas particle, sum W d, sum W r) over the gas within
-        the support of dS_0 (d = x_i - x_j): the side the gas is on, smoothed over a lattice
-        step of the surface."""
-        if self.state.P[j].phase == GAS and r < SUPPORT * self.hf * self.ds0:
-            wgt = w(r, self.hf * self.ds0)
-            ret[0] = ti.min(ret[0], r)
-            ret[1] += wgt * d[0]
-            ret[2] += wgt * d[1]
-            ret[3] += wgt * r
+        """ret = (r, d_x, d_y of the nearest gas particle; sum W d, sum W r over the gas within
+        the support of dS_0) (d = x_i - x_j): the side the gas is on, smoothed over a lattice
+        step of the surface where the gas is that near."""
+        if self.state.P[j].phase == GAS:
+            if r < ret[0]:
+                ret[0], ret[1], ret[2] = r, d[0], d[1]
+            if r < SUPPORT * self.hf * self.ds0:
+                wgt = w(r, self.hf * self.ds0)
+                ret[3] += wgt * d[0]
+                ret[4] += wgt * d[1]
+                ret[5] += wgt * r
 
     @ti.func
     def _t_gas_opposite(self, i, j, d, r, ret: ti.template()):
@@ -203,14 +205,17 @@ class Adapter:
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:
                 H = R
-                side = ti.Vector([R, 0.0, 0.0, 0.0])
+                side = ti.Vector([R, 0.0, 0.0, 0.0, 0.0, 0.0])
                 self.grid.for_each_within(i, ti.static(self.thin_scale), self._t_gas_side, side)
                 a = side[0]
-                e = ti.Vector([side[1], side[2]])
-                if a < R and e.norm() < 0.1 * side[3]:
+                e = ti.Vector([side[1], side[2]]) / ti.max(a, 1e-30)  # from the nearest gas
+                g = ti.Vector([side[3], side[4]])
+                if side[5] > 0.0 and g.norm() > 0.1 * side[5]:
+                    e = g / g.norm()  # from the gas round i
+                if side[5] > 0.0 and g.norm() <= 0.1 * side[5]:
                     H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
                 elif a < R:
-                    opp = ti.Vector([R, e[0] / e.norm(), e[1] / e.norm()])
+                    opp = ti.Vector([R, e[0], e[1]])
                     self.grid.for_each_within(i, ti.static(self.thin_scale),
                                               self._t_gas_opposite, opp)
                     if opp[0] < R:

@@ -18,8 +18,8 @@ mu_L / sqrt(rho_L sigma H) = 0.012), so N particles across is a resolution of 10
 N = 2 is the draft collisions' 20/D.
 
 Rupture: the first sample at which the liquid holds two or more fragments of 5 or more
-particles of the base resolution (the sheet pinched or tore); the speed is then fitted only up to that time and the
-row fails.
+particles of the base resolution (the sheet pinched or tore); the speed is then fitted only up
+to that time and the row fails.
 """
 
 from __future__ import annotations
