@@ -25,8 +25,9 @@ particle at a, the nearest in the opposite cone (half-angle 25 degrees: a rim or
 thicker than the bound is not read as thin along a chord) at b, H = a + b - dS_0 (the gas
 centres sit half a gas spacing outside the surfaces). Where H < N dS_l (N = ``thin_across``
 particles of level l, dS_l = dS_0 / sqrt(2)^l) the particle is split, level by level up to
-``thin_levels``; where even H / 1.3 needs no finer level, pairs of the same drop merge back.
-The liquid's h is h_factor sqrt(m / rho_0).
+``thin_levels``; where even H / 1.3 needs no finer level, pairs of the same drop and level
+merge back. Gas enclosed by liquid (a trapped bubble) is not counted as a surface. The liquid's
+h is h_factor sqrt(m / rho_0). docs/method.md §9.1.
 """
 
 import taichi as ti
@@ -44,6 +45,9 @@ NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag`
 LIQUID_GAMMA_M = 0.7
 THIN_HYSTERESIS = 1.3  # merge back only where the liquid is this much thicker than needed
 THIN_CONE_COS = 0.9  # cosine of the half-angle of the cone across the liquid (25 degrees)
+# gas with more than this share of liquid among its neighbours is enclosed (a bubble of a few
+# particles, the remnant of the gas film at contact): it does not make the liquid round it thin
+THIN_ENCLOSED = 0.8
 
 
 @ti.data_oriented
@@ -160,7 +164,7 @@ class Adapter:
         """ret = (r, d_x, d_y of the nearest gas particle; sum W d, sum W r over the gas within
         the support of dS_0) (d = x_i - x_j): the side the gas is on, smoothed over a lattice
         step of the surface where the gas is that near."""
-        if self.state.P[j].phase == GAS:
+        if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED:
             if r < ret[0]:
                 ret[0], ret[1], ret[2] = r, d[0], d[1]
             if r < SUPPORT * self.hf * self.ds0:
@@ -173,9 +177,13 @@ class Adapter:
     def _t_gas_opposite(self, i, j, d, r, ret: ti.template()):
         """ret[0] = distance of the nearest gas particle in the cone (half-angle 25 degrees)
         round ret[1:3] (the unit vector from the gas side through i)."""
-        if self.state.P[j].phase == GAS and r < ret[0]:
+        if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED and r < ret[0]:
             if -d[0] * ret[1] - d[1] * ret[2] > THIN_CONE_COS * r:
                 ret[0] = r
+
+    @ti.func
+    def _t_liquid_share(self, i, j, d, r, ret: ti.template()):
+        ret += ti.Vector([ti.cast(self.state.P[j].phase == LIQUID, float), 1.0])
 
     @ti.func
     def _t_liquid_mean(self, i, j, d, r, ret: ti.template()):
@@ -199,9 +207,14 @@ class Adapter:
         particle is coarser, the level H / 1.3 needs where it is finer, else its own mass.
         H is the mean over the liquid within the support of the gas-to-gas thickness (capped
         at the search reach): one particle standing out of a surface has gas on two sides,
-        but its neighbours do not."""
+        but its neighbours do not. Enclosed gas (THIN_ENCLOSED) is not counted."""
         P = ti.static(self.state.P)
         R = self.thin_r
+        for i in range(self.state.n_active[None]):  # gas: the liquid share round it
+            if P[i].phase == GAS:
+                share = ti.Vector([0.0, 0.0])
+                self.grid.for_each(i, self._t_liquid_share, share)
+                self.thick[i] = share[0] / share[1]
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:
                 H = R

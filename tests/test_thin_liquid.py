@@ -64,6 +64,16 @@ def test_the_sheet_thickness_is_measured_gas_to_gas():
 def test_a_drop_is_not_thin_and_a_refined_sheet_merges_back_where_thick_enough():
     drop = Simulation(config.make(case="drop", box=(3.0, 3.0), resolution=20, we=10.0,
                                   thin_levels=2))
+    s = drop.snapshot()
+    liq = np.flatnonzero(s["phase"] == 1)
+    centre = s["x"][liq].mean(0)
+    # two gas particles trapped inside (as the gas film at contact leaves them): enclosed gas
+    # is no surface, so the liquid round them is not thin either
+    for k in liq[np.argsort(np.linalg.norm(s["x"][liq] - centre, axis=1))[[0, 5]]]:
+        s["phase"][k], s["tag"][k] = 0, 0
+        s["rho0"][k] = s["rho"][k] = drop.cfg.rho_gas
+        s["m"][k] = drop.cfg.rho_gas * drop.cfg.dx ** 2
+    drop.state.load(s)
     res = drop.adapt()
     assert res["split"] == 0 and res["merge"] == 0  # 20 particles across: not thin
 
