@@ -67,12 +67,16 @@ def test_a_drop_is_not_thin_and_a_refined_sheet_merges_back_where_thick_enough()
     s = drop.snapshot()
     liq = np.flatnonzero(s["phase"] == 1)
     centre = s["x"][liq].mean(0)
-    # two gas particles trapped inside (as the gas film at contact leaves them): enclosed gas
-    # is no surface, so the liquid round them is not thin either
-    for k in liq[np.argsort(np.linalg.norm(s["x"][liq] - centre, axis=1))[[0, 5]]]:
-        s["phase"][k], s["tag"][k] = 0, 0
-        s["rho0"][k] = s["rho"][k] = drop.cfg.rho_gas
-        s["m"][k] = drop.cfg.rho_gas * drop.cfg.dx ** 2
+    # a row of gas particles trapped inside (as the gas film at contact leaves them), 4 dS_0
+    # apart: enclosed gas is no surface, so the liquid between them is not thin
+    dx = drop.cfg.dx
+    for y in (-2, -1, 0, 1, 2):
+        for off in (-2.0, 2.0):
+            p = centre + np.array([off, y]) * dx
+            k = liq[np.argmin(np.linalg.norm(s["x"][liq] - p, axis=1))]
+            s["phase"][k], s["tag"][k] = 0, 0
+            s["rho0"][k] = s["rho"][k] = drop.cfg.rho_gas
+            s["m"][k] = drop.cfg.rho_gas * dx ** 2
     drop.state.load(s)
     res = drop.adapt()
     assert res["split"] == 0 and res["merge"] == 0  # 20 particles across: not thin
