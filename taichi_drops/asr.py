@@ -45,7 +45,7 @@ NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag`
 LIQUID_GAMMA_M = 0.7
 THIN_HYSTERESIS = 1.3  # merge back only where the liquid is this much thicker than needed
 THIN_CONE_COS = 0.9  # cosine of the half-angle of the cone across the liquid (25 degrees)
-# gas with more than this share of liquid among its neighbours is enclosed (a bubble of a few
+# gas with more than this share of liquid (by volume) round it is enclosed (a bubble of a few
 # particles, the remnant of the gas film at contact): it does not make the liquid round it thin
 THIN_ENCLOSED = 0.8
 
@@ -161,17 +161,16 @@ class Adapter:
     # ---- thin liquid: thickness and reference masses ---------------------------------------
     @ti.func
     def _t_gas_side(self, i, j, d, r, ret: ti.template()):
-        """ret = (r, d_x, d_y of the nearest gas particle; sum W d, sum W r over the gas within
+        """ret = (distance of the nearest gas particle; sum W d, sum W r over the gas within
         the support of dS_0) (d = x_i - x_j): the side the gas is on, smoothed over a lattice
-        step of the surface where the gas is that near."""
+        step of the surface."""
         if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED:
-            if r < ret[0]:
-                ret[0], ret[1], ret[2] = r, d[0], d[1]
+            ret[0] = ti.min(ret[0], r)
             if r < SUPPORT * self.hf * self.ds0:
                 wgt = w(r, self.hf * self.ds0)
-                ret[3] += wgt * d[0]
-                ret[4] += wgt * d[1]
-                ret[5] += wgt * r
+                ret[1] += wgt * d[0]
+                ret[2] += wgt * d[1]
+                ret[3] += wgt * r
 
     @ti.func
     def _t_gas_opposite(self, i, j, d, r, ret: ti.template()):
@@ -183,7 +182,11 @@ class Adapter:
 
     @ti.func
     def _t_liquid_share(self, i, j, d, r, ret: ti.template()):
-        ret += ti.Vector([ti.cast(self.state.P[j].phase == LIQUID, float), 1.0])
+        """(liquid volume, volume) of the neighbours: by volume, as refined liquid particles
+        are smaller and more."""
+        P = ti.static(self.state.P)
+        v = P[j].m / P[j].rho
+        ret += ti.Vector([v * ti.cast(P[j].phase == LIQUID, float), v])
 
     @ti.func
     def _t_liquid_mean(self, i, j, d, r, ret: ti.template()):
@@ -218,17 +221,19 @@ class Adapter:
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:
                 H = R
-                side = ti.Vector([R, 0.0, 0.0, 0.0, 0.0, 0.0])
+                side = ti.Vector([R, 0.0, 0.0, 0.0])
                 self.grid.for_each_within(i, ti.static(self.thin_scale), self._t_gas_side, side)
                 a = side[0]
-                e = ti.Vector([side[1], side[2]]) / ti.max(a, 1e-30)  # from the nearest gas
-                g = ti.Vector([side[3], side[4]])
-                if side[5] > 0.0 and g.norm() > 0.1 * side[5]:
-                    e = g / g.norm()  # from the gas round i
-                if side[5] > 0.0 and g.norm() <= 0.1 * side[5]:
+                g = ti.Vector([side[1], side[2]])
+                if side[3] == 0.0:
+                    # no gas within the support: i is inside the liquid's core, not at a thin
+                    # surface (refining a rim's core too: Taylor-Culick at 4 across 0.91 of
+                    # v_TC, with the core left alone 0.96)
+                    H = R
+                elif g.norm() <= 0.1 * side[3]:
                     H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
-                elif a < R:
-                    opp = ti.Vector([R, e[0], e[1]])
+                else:
+                    opp = ti.Vector([R, g[0] / g.norm(), g[1] / g.norm()])
                     self.grid.for_each_within(i, ti.static(self.thin_scale),
                                               self._t_gas_opposite, opp)
                     if opp[0] < R:
