@@ -43,26 +43,14 @@ def dw(r, h):
 
 @ti.func
 def w_bar(r, hi, hj):
-    """Eq. (13): symmetric kernel average W_ij = (W(r, h_i) + W(r, h_j)) / 2 (one evaluation
-    where h_i = h_j: the same number to the bit, and most pairs of a variable-h run)."""
-    out = 0.0
-    if hi == hj:
-        out = w(r, hi)
-    else:
-        out = 0.5 * (w(r, hi) + w(r, hj))
-    return out
+    """Eq. (13): symmetric kernel average W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
+    return 0.5 * (w(r, hi) + w(r, hj))
 
 
 @ti.func
 def dw_bar(r, hi, hj):
-    """Eq. (14): symmetric gradient average; grad_i W_ij = dw_bar * r_ij / r (one evaluation
-    where h_i = h_j, as :func:`w_bar`)."""
-    out = 0.0
-    if hi == hj:
-        out = dw(r, hi)
-    else:
-        out = 0.5 * (dw(r, hi) + dw(r, hj))
-    return out
+    """Eq. (14): symmetric gradient average; grad_i W_ij = dw_bar * r_ij / r."""
+    return 0.5 * (dw(r, hi) + dw(r, hj))
 
 
 @ti.func
