@@ -171,7 +171,9 @@ class Config:
                            1.0, lo_open=True)
     thin_levels: int = _f(0, "refinement levels of the liquid where it is thin (each level "
                           "splits a particle in two: spacing / sqrt 2); works with asr on or "
-                          "off (off: the gas stays uniform); 0: off", 0, 3)
+                          "off (off: the gas stays uniform); 0: off. Experimental: in the "
+                          "collisions it exposes the plain continuity's film tension "
+                          "(docs/validation.md)", 0, 3)
     thin_across: float = _f(6.0, "thin liquid: refine where the local thickness (gas to gas "
                             "across the liquid) is under this many particle spacings of the "
                             "current level; merge back where it is 1.3 times thicker",
