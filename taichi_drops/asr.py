@@ -72,7 +72,9 @@ class Adapter:
         # reach of the thickness search: H up to THIN_HYSTERESIS N dS_0, in units of the
         # finest h (the pair test of for_each_within scales with max(h_i, h_j))
         self.thin_r = (THIN_HYSTERESIS * self.thin_n + 1.0) * self.ds0
-        self.thin_scale = self.thin_r / (2.0 * self.hf * self.ds0 / 2.0 ** (0.5 * self.thin))
+        h_finest = self.hf * self.ds0 / 2.0 ** (0.5 * self.thin)
+        self.thin_scale = self.thin_r / (2.0 * h_finest)
+        self.side_scale = self.hf * self.ds0 / h_finest  # reach 2 h_0: the gas round i
         # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
         # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
         # h only at the interface, where h is uniform, and the kernel tail they could miss there
@@ -84,7 +86,9 @@ class Adapter:
         self.partner = ti.field(ti.i32, cap)
         self.sep = ti.Vector.field(2, float, cap)
         self.counts = ti.field(ti.i32, 4)  # splits wanted, splits done, merges, live records
-        self.thick = ti.field(float, cap)  # thin liquid: local thickness H [D]
+        # thin liquid: the local thickness H of a liquid particle [D]; of a gas particle, the
+        # liquid share (by volume) round it (enclosed gas: THIN_ENCLOSED)
+        self.thick = ti.field(float, cap)
         self.ke_loss = ti.field(float, ())
 
     # ---- eq. 19-20 in kernels -----------------------------------------------------------
@@ -161,12 +165,12 @@ class Adapter:
     # ---- thin liquid: thickness and reference masses ---------------------------------------
     @ti.func
     def _t_gas_side(self, i, j, d, r, ret: ti.template()):
-        """ret = (distance of the nearest gas particle; sum W d, sum W r over the gas within
-        the support of dS_0) (d = x_i - x_j): the side the gas is on, smoothed over a lattice
+        """ret = (distance of the nearest gas particle; sum W d, sum W r) over the gas within
+        the support of dS_0 (d = x_i - x_j): the side the gas is on, smoothed over a lattice
         step of the surface."""
         if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED:
-            ret[0] = ti.min(ret[0], r)
             if r < SUPPORT * self.hf * self.ds0:
+                ret[0] = ti.min(ret[0], r)
                 wgt = w(r, self.hf * self.ds0)
                 ret[1] += wgt * d[0]
                 ret[2] += wgt * d[1]
@@ -222,22 +226,20 @@ class Adapter:
             if P[i].phase == LIQUID:
                 H = R
                 side = ti.Vector([R, 0.0, 0.0, 0.0])
-                self.grid.for_each_within(i, ti.static(self.thin_scale), self._t_gas_side, side)
+                self.grid.for_each_within(i, ti.static(self.side_scale), self._t_gas_side, side)
                 a = side[0]
                 g = ti.Vector([side[1], side[2]])
-                if side[3] == 0.0:
-                    # no gas within the support: i is inside the liquid's core, not at a thin
-                    # surface (refining a rim's core too: Taylor-Culick at 4 across 0.91 of
-                    # v_TC, with the core left alone 0.96)
-                    H = R
-                elif g.norm() <= 0.1 * side[3]:
-                    H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
-                else:
-                    opp = ti.Vector([R, g[0] / g.norm(), g[1] / g.norm()])
-                    self.grid.for_each_within(i, ti.static(self.thin_scale),
-                                              self._t_gas_opposite, opp)
-                    if opp[0] < R:
-                        H = a + opp[0] - self.ds0
+                # with no gas within the support (side[3] = 0) i is in the liquid's core, which
+                # is at least two supports (5 spacings) thick: H stays R
+                if side[3] > 0.0:
+                    if g.norm() <= 0.1 * side[3]:
+                        H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
+                    else:
+                        opp = ti.Vector([R, g[0] / g.norm(), g[1] / g.norm()])
+                        self.grid.for_each_within(i, ti.static(self.thin_scale),
+                                                  self._t_gas_opposite, opp)
+                        if opp[0] < R:
+                            H = a + opp[0] - self.ds0
                 self.thick[i] = H
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:

@@ -36,7 +36,6 @@ def limits(cfg: Config, sigma: float, c: float,
     if sigma > 0 and cfg.capillary_dt == "phases":
         for name, rho0, hk in (("capillary-liquid", 1.0, stats.get("h_min_liquid", h)),
                                ("capillary-gas", cfg.rho_gas, stats.get("h_min_gas", h))):
-            hk = min(hk, 1e30)  # a pool without that phase
             lim[name] = cfg.cfl_acoustic * hk / math.sqrt(2 * math.pi * sigma / (rho0 * hk))
     Dt = min(v for k, v in lim.items() if k in OUTER)
     dt = min(v for k, v in lim.items() if k not in OUTER)
