@@ -69,12 +69,19 @@ class Adapter:
         self.gas_bands = bool(cfg.asr)  # off: the gas keeps dS_0 (thin-liquid refinement only)
         self.thin = int(cfg.thin_levels)
         self.thin_n = float(cfg.thin_across)
+        # the gas round refined liquid refined with it (thin_gas): to the liquid's level within
+        # one base support (2 h_0) of it, one level coarser within two; merged back with the
+        # same 1.3 hysteresis on those distances
+        self.thin_gas = bool(cfg.thin_gas) and self.thin > 0
+        self.m0_gas = self.rho_g * self.ds0 * self.ds0
+        self.gas_r = SUPPORT * self.hf * self.ds0
         # reach of the thickness search: H up to THIN_HYSTERESIS N dS_0, in units of the
         # finest h (the pair test of for_each_within scales with max(h_i, h_j))
         self.thin_r = (THIN_HYSTERESIS * self.thin_n + 1.0) * self.ds0
         h_finest = self.hf * self.ds0 / 2.0 ** (0.5 * self.thin)
         self.thin_scale = self.thin_r / (2.0 * h_finest)
         self.side_scale = self.hf * self.ds0 / h_finest  # reach 2 h_0: the gas round i
+        self.gas_scale = 2.0 * THIN_HYSTERESIS * self.gas_r / (2.0 * h_finest)
         # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
         # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
         # h only at the interface, where h is uniform, and the kernel tail they could miss there
@@ -136,6 +143,9 @@ class Adapter:
                 ds = self.band_spacing(d)
                 P[i].mr = self.rho_g * ds * ds
                 P[i].h = self.ramp_h(d)
+                if ti.static(self.thin_gas):
+                    if P[i].m < 0.99 * self.m0_gas:  # refined round thin liquid
+                        P[i].h = self.hf * ti.sqrt(P[i].m / P[i].rho0)
             elif ti.static(self.thin):
                 P[i].mr = P[i].m  # set by _liquid_targets before a classification
                 P[i].h = self.hf * ti.sqrt(P[i].m / P[i].rho0)
@@ -170,7 +180,9 @@ class Adapter:
         step of the surface."""
         if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED:
             if r < SUPPORT * self.hf * self.ds0:
-                ret[0] = ti.min(ret[0], r)
+                if r < ret[0]:
+                    ret[0] = r
+                    ret[4] = self._gas_spacing(j)
                 wgt = w(r, self.hf * self.ds0)
                 ret[1] += wgt * d[0]
                 ret[2] += wgt * d[1]
@@ -183,6 +195,26 @@ class Adapter:
         if self.state.P[j].phase == GAS and self.thick[j] <= THIN_ENCLOSED and r < ret[0]:
             if -d[0] * ret[1] - d[1] * ret[2] > THIN_CONE_COS * r:
                 ret[0] = r
+                ret[3] = self._gas_spacing(j)
+
+    @ti.func
+    def _gas_spacing(self, j):
+        """The spacing of gas particle j: dS_0, or its own where the gas is refined with the
+        liquid (thin_gas: the gas centres then sit half of that outside the surface)."""
+        s = self.ds0
+        if ti.static(self.thin_gas):
+            s = ti.min(self.ds0, ti.sqrt(self.state.P[j].m / self.state.P[j].rho0))
+        return s
+
+    @ti.func
+    def _t_fine_liquid(self, i, j, d, r, ret: ti.template()):
+        """ret = (level the gas needs to split to, level it may merge back to): the level of
+        liquid j, one less per gas_r (per 1.3 gas_r for the merge) of distance."""
+        P = ti.static(self.state.P)
+        if P[j].phase == LIQUID and r < 2.0 * THIN_HYSTERESIS * self.gas_r:
+            lj = ti.round(ti.log(P[j].rho0 * self.ds0 * self.ds0 / P[j].mr) / ti.log(2.0))
+            ret[0] = ti.max(ret[0], lj - ti.floor(r / self.gas_r))
+            ret[1] = ti.max(ret[1], lj - ti.floor(r / (THIN_HYSTERESIS * self.gas_r)))
 
     @ti.func
     def _t_liquid_share(self, i, j, d, r, ret: ti.template()):
@@ -225,7 +257,7 @@ class Adapter:
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:
                 H = R
-                side = ti.Vector([R, 0.0, 0.0, 0.0])
+                side = ti.Vector([R, 0.0, 0.0, 0.0, self.ds0])
                 self.grid.for_each_within(i, ti.static(self.side_scale), self._t_gas_side, side)
                 a = side[0]
                 g = ti.Vector([side[1], side[2]])
@@ -233,13 +265,13 @@ class Adapter:
                 # is at least two supports (5 spacings) thick: H stays R
                 if side[3] > 0.0:
                     if g.norm() <= 0.1 * side[3]:
-                        H = 2.0 * a - self.ds0  # gas on both sides alike: i is in the middle
+                        H = 2.0 * a - side[4]  # gas on both sides alike: i is in the middle
                     else:
-                        opp = ti.Vector([R, g[0] / g.norm(), g[1] / g.norm()])
+                        opp = ti.Vector([R, g[0] / g.norm(), g[1] / g.norm(), self.ds0])
                         self.grid.for_each_within(i, ti.static(self.thin_scale),
                                                   self._t_gas_opposite, opp)
                         if opp[0] < R:
-                            H = a + opp[0] - self.ds0
+                            H = a + opp[0] - 0.5 * (side[4] + opp[3])
                 self.thick[i] = H
         for i in range(self.state.n_active[None]):
             if P[i].phase == LIQUID:
@@ -258,6 +290,23 @@ class Adapter:
                     P[i].mr = mr_split
                 elif P[i].m / mr_merge < LIQUID_GAMMA_M:
                     P[i].mr = mr_merge
+        if ti.static(self.thin_gas):
+            for i in range(self.state.n_active[None]):
+                if P[i].phase == GAS:
+                    band = P[i].mr  # the band's reference mass (_distance_and_bands)
+                    lv = ti.Vector([0.0, 0.0])
+                    self.grid.for_each_within(i, ti.static(self.gas_scale),
+                                              self._t_fine_liquid, lv)
+                    mr_split = self.m0_gas / ti.pow(2.0, lv[0])
+                    mr_merge = self.m0_gas / ti.pow(2.0, lv[1])
+                    if lv[0] > 0.0 and P[i].m / mr_split > self.gs:
+                        P[i].mr = mr_split
+                    elif P[i].m < 0.99 * self.m0_gas:  # refined: merge back or stay
+                        P[i].mr = P[i].m
+                        if lv[1] <= 0.0:
+                            mr_merge = band
+                        if P[i].m / mr_merge < LIQUID_GAMMA_M:
+                            P[i].mr = mr_merge
 
     # ---- 3: classification -------------------------------------------------------------
     @ti.kernel
@@ -271,6 +320,9 @@ class Adapter:
                 gm = self.gm
                 if P[i].phase == LIQUID:
                     gm = LIQUID_GAMMA_M
+                elif ti.static(self.thin_gas):
+                    if P[i].m < 0.99 * self.m0_gas:  # refined gas: exact halves merge back
+                        gm = LIQUID_GAMMA_M
                 if ratio > self.gs:
                     P[i].flag = SPLIT
                     ti.atomic_add(self.counts[0], 1)
@@ -341,7 +393,7 @@ class Adapter:
                         e = ti.Vector([-s[1], s[0]]) / s.norm()  # perpendicular to r_iq
                     if ti.static(self.thin > 0):
                         nv = P[i].n
-                        if P[i].phase == LIQUID and nv.norm() > 0.5:
+                        if (P[i].phase == LIQUID or ti.static(self.thin_gas)) and nv.norm() > 0.5:
                             e = ti.Vector([-nv[1], nv[0]])  # along the surface, not out of it
                     ds = ti.sqrt(P[i].m / P[i].rho)
                     off = 0.5 * self.lam * ds * e  # eq. (22)

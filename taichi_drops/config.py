@@ -178,6 +178,9 @@ class Config:
                             "across the liquid) is under this many particle spacings of the "
                             "current level; merge back where it is 1.3 times thicker",
                             2.0, 20.0)
+    thin_gas: bool = _f(False, "thin liquid: refine the gas round refined liquid to the same "
+                        "level (within one base support of it; one level coarser within two), "
+                        "so that no spacing jump sits at the interface. Experimental")
     asr_interval: int = _f(10, "outer steps between adaptation calls", 1, 100000)
 
     # --- output: what is written and when --------------------------------------------------------

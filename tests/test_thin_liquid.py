@@ -99,3 +99,41 @@ def test_a_drop_is_not_thin_and_a_refined_sheet_merges_back_where_thick_enough()
     liq = t["phase"] == 1
     ds0 = cfg.dx
     assert np.all(np.isclose(t["m"][liq], ds0 * ds0 / 4) | np.isclose(t["m"][liq], ds0 * ds0 / 2))
+
+
+def test_the_gas_round_refined_liquid_is_refined_with_it_and_merges_back():
+    sim = _sheet(thin_gas=True)
+    s = sim.snapshot()
+    before = _totals(s)
+    for _ in range(3):
+        sim.adapt()
+    t = sim.snapshot()
+    after = _totals(t)
+    ds0, m0g = sim.cfg.dx, sim.cfg.rho_gas * sim.cfg.dx ** 2
+    gas = t["phase"] == 0
+    level = np.round(np.log2(m0g / t["m"][gas])).astype(int)
+    assert np.allclose(t["m"][gas], m0g / 2.0 ** level, rtol=1e-12, atol=0)  # exact halves
+    # distance of each gas particle to the sheet (y = box/2 +- H/2; the ends aside)
+    y = np.abs(t["x"][gas, 1] - 0.4) - 0.05
+    mid = np.abs(t["x"][gas, 0] - 1.5) < 0.8
+    gas_r = 2.0 * sim.cfg.h  # one base support
+    assert np.all(level[mid & (y < 0.5 * gas_r)] == 2)  # next to the level-2 liquid
+    assert np.all(level[mid & (y > 2.0 * gas_r + ds0)] == 0)  # beyond two supports
+    assert np.allclose(t["h"][gas], sim.cfg.h / np.sqrt(2.0) ** level, rtol=1e-12)
+    for k in ("mass_liquid", "mass_gas"):
+        assert abs(after[k] - before[k]) <= 1e-12 * before[k]
+    assert np.allclose(after["momentum"], before["momentum"], rtol=0, atol=1e-14)
+    # the liquid thickness is read against the fine gas's own spacing: still 2 dS_0
+    H = sim.adapter.thick.to_numpy()[:sim.n][t["phase"] == 1]
+    assert np.median(H) == pytest.approx(0.1, abs=0.5 * ds0)
+
+    # thick enough at 2 across: the liquid goes back to level 1, and the gas with it
+    cfg = dataclasses.replace(sim.cfg, thin_across=2.0)
+    sim.cfg = cfg
+    sim.adapter = Adapter(cfg, sim.state, sim.solver.grid)
+    res = [sim.adapt() for _ in range(2)]
+    u = sim.snapshot()
+    assert res[0]["merge"] > 0, res
+    gas = u["phase"] == 0
+    assert np.round(np.log2(m0g / u["m"][gas])).max() <= 1
+    assert abs(_totals(u)["mass_gas"] - before["mass_gas"]) <= 1e-12 * before["mass_gas"]
