@@ -97,6 +97,8 @@ class Adapter:
         # liquid share (by volume) round it (enclosed gas: THIN_ENCLOSED)
         self.thick = ti.field(float, cap)
         self.ke_loss = ti.field(float, ())
+        if self.thin_gas:  # per gas particle: the level to split to, the level to merge to
+            self.gas_lv = ti.Vector.field(2, float, cap)
 
     # ---- eq. 19-20 in kernels -----------------------------------------------------------
     @ti.func
@@ -207,14 +209,14 @@ class Adapter:
         return s
 
     @ti.func
-    def _t_fine_liquid(self, i, j, d, r, ret: ti.template()):
-        """ret = (level the gas needs to split to, level it may merge back to): the level of
-        liquid j, one less per gas_r (per 1.3 gas_r for the merge) of distance."""
-        P = ti.static(self.state.P)
-        if P[j].phase == LIQUID and r < 2.0 * THIN_HYSTERESIS * self.gas_r:
-            lj = ti.round(ti.log(P[j].rho0 * self.ds0 * self.ds0 / P[j].mr) / ti.log(2.0))
-            ret[0] = ti.max(ret[0], lj - ti.floor(r / self.gas_r))
-            ret[1] = ti.max(ret[1], lj - ti.floor(r / (THIN_HYSTERESIS * self.gas_r)))
+    def _t_to_gas(self, i, j, d, r, ret: ti.template()):
+        """Refined liquid i (level ret) gives gas j the level it needs to split to and the
+        level it may merge back to: ret, one less per gas_r (per 1.3 gas_r for the merge) of
+        distance. Scattered from the few refined liquid particles, not gathered by every gas
+        particle over the wide reach."""
+        if self.state.P[j].phase == GAS and r < 2.0 * THIN_HYSTERESIS * self.gas_r:
+            ti.atomic_max(self.gas_lv[j][0], ret - ti.floor(r / self.gas_r))
+            ti.atomic_max(self.gas_lv[j][1], ret - ti.floor(r / (THIN_HYSTERESIS * self.gas_r)))
 
     @ti.func
     def _t_liquid_share(self, i, j, d, r, ret: ti.template()):
@@ -292,11 +294,16 @@ class Adapter:
                     P[i].mr = mr_merge
         if ti.static(self.thin_gas):
             for i in range(self.state.n_active[None]):
+                self.gas_lv[i] = ti.Vector([0.0, 0.0])
+            for i in range(self.state.n_active[None]):
+                if P[i].phase == LIQUID:
+                    lv = ti.round(ti.log(P[i].rho0 * self.ds0 * self.ds0 / P[i].mr) / ti.log(2.0))
+                    if lv > 0.0:
+                        self.grid.for_each_within(i, ti.static(self.gas_scale), self._t_to_gas, lv)
+            for i in range(self.state.n_active[None]):
                 if P[i].phase == GAS:
                     band = P[i].mr  # the band's reference mass (_distance_and_bands)
-                    lv = ti.Vector([0.0, 0.0])
-                    self.grid.for_each_within(i, ti.static(self.gas_scale),
-                                              self._t_fine_liquid, lv)
+                    lv = self.gas_lv[i]
                     mr_split = self.m0_gas / ti.pow(2.0, lv[0])
                     mr_merge = self.m0_gas / ti.pow(2.0, lv[1])
                     if lv[0] > 0.0 and P[i].m / mr_split > self.gs:
