@@ -180,7 +180,9 @@ class Config:
                             2.0, 20.0)
     thin_gas: bool = _f(False, "thin liquid: refine the gas round refined liquid to the same "
                         "level (within one base support of it; one level coarser within two), "
-                        "so that no spacing jump sits at the interface. Experimental")
+                        "so that no spacing jump sits at the interface. Experimental: "
+                        "measured at draft with asr off (docs/validation.md); with asr on, "
+                        "band gas lighter than dS_0^2 rho_G is treated as refined too")
     asr_interval: int = _f(10, "outer steps between adaptation calls", 1, 100000)
 
     # --- output: what is written and when --------------------------------------------------------
