@@ -146,7 +146,7 @@ class Adapter:
                 P[i].mr = self.rho_g * ds * ds
                 P[i].h = self.ramp_h(d)
                 if ti.static(self.thin_gas):
-                    if P[i].m < 0.99 * self.m0_gas:  # refined round thin liquid
+                    if self._refined_gas(i):
                         P[i].h = self.hf * ti.sqrt(P[i].m / P[i].rho0)
             elif ti.static(self.thin):
                 P[i].mr = P[i].m  # set by _liquid_targets before a classification
@@ -198,6 +198,11 @@ class Adapter:
             if -d[0] * ret[1] - d[1] * ret[2] > THIN_CONE_COS * r:
                 ret[0] = r
                 ret[3] = self._gas_spacing(j)
+
+    @ti.func
+    def _refined_gas(self, i):
+        """Gas split below the base mass rho_G dS_0^2 round thin liquid (thin_gas)."""
+        return self.state.P[i].m < 0.99 * self.m0_gas
 
     @ti.func
     def _gas_spacing(self, j):
@@ -308,7 +313,7 @@ class Adapter:
                     mr_merge = self.m0_gas / ti.pow(2.0, lv[1])
                     if lv[0] > 0.0 and P[i].m / mr_split > self.gs:
                         P[i].mr = mr_split
-                    elif P[i].m < 0.99 * self.m0_gas:  # refined: merge back or stay
+                    elif self._refined_gas(i):  # merge back or stay
                         P[i].mr = P[i].m
                         if lv[1] <= 0.0:
                             mr_merge = band
@@ -328,7 +333,7 @@ class Adapter:
                 if P[i].phase == LIQUID:
                     gm = LIQUID_GAMMA_M
                 elif ti.static(self.thin_gas):
-                    if P[i].m < 0.99 * self.m0_gas:  # refined gas: exact halves merge back
+                    if self._refined_gas(i):  # exact halves merge back
                         gm = LIQUID_GAMMA_M
                 if ratio > self.gs:
                     P[i].flag = SPLIT
