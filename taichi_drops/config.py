@@ -90,9 +90,11 @@ class Config:
     shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)
     shift_interface: str = _f("tangential", "position shift of interface particles: full, "
-                              "tangential (normal component removed), or liquid-tangential "
-                              "(tangential for the liquid, full for the gas)",
-                              choices=("full", "tangential", "liquid-tangential"))
+                              "tangential (normal component removed), liquid-tangential "
+                              "(tangential for the liquid, full for the gas), or own-side "
+                              "(the normal component removed only where it points into the "
+                              "other phase: a void inside the liquid can close)",
+                              choices=("full", "tangential", "liquid-tangential", "own-side"))
     # --- physics: the terms, selectable by name --------------------------------------------------
     pressure: str = _f("riemann", "pressure force: Riemann interface pressure (SPHinXsys) or "
                        "Hu-Adams inter-particle-averaged pressure", choices=("riemann", "hu-adams"))

@@ -56,14 +56,14 @@ def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
     ones (-x/|x|), over the valid-normal band the colour gradient gives (mapping off)."""
     cfg, st, sol = _lattice_drop(resolution, curvature_operator=operator,
                                  curvature_mapping=False)
-    sol.colour_gradient()
+    sol.term("surface_tension").colour_gradient()
     s = st.snapshot()
     d = _offsets(cfg, s)
     r = np.linalg.norm(d, axis=1)
     valid = np.linalg.norm(s["n"], axis=1) > 0
     s["n"][valid] = -d[valid] / r[valid, None]
     st.load(s)
-    sol.curvature()
+    sol.term("surface_tension").curvature()
     near = valid & (np.abs(r - 0.5) < 1.5 * cfg.dx)
     return st.snapshot(("kappa",))["kappa"][near] * r[near]
 
