@@ -4,7 +4,7 @@ and the numerical dissipation (Riemann, or Monaghan's artificial viscosity, eqs.
 import taichi as ti
 
 from ..sph import pressure
-from ..sph.kernel import w_np
+from ..sph.kernel import w_bar, w_np
 from ..state import LIQUID
 from . import Term, register
 
@@ -26,9 +26,22 @@ class Pressure(Term):
         super().__init__(solver, cfg)
         self.riemann = cfg.pressure == "riemann"
         self.tensile = float(cfg.tensile_control)
-        # W(dx, h) of the artificial stress: the liquid keeps the finest spacing and h (ASR
-        # adapts the gas only), so it is one number
+        # W(dx, h) of the artificial stress: the liquid keeps the finest spacing and h where
+        # only the gas adapts (ASR), so it is one number; refined thin liquid (thin_levels)
+        # takes the pair's own spacing h / h_factor
         self.w_dx = float(w_np(cfg.dx, cfg.h))
+        self.h_factor = float(cfg.h_factor)
+
+    @ti.func
+    def w_spacing(self, i, j):
+        """W at the pair's particle spacing: f = W(r) / W(dS) of the artificial stress."""
+        out = self.w_dx
+        if ti.static(not self.s.uniform_h):
+            hi = self.s.state.P[i].h
+            hj = self.s.state.P[j].h
+            if hi != self.s.h or hj != self.s.h:
+                out = w_bar(0.5 * (hi + hj) / self.h_factor, hi, hj)
+        return out
 
     @ti.func
     def pressure_pair(self, i, j, d, r, dwr, e, Vj, same, ret: ti.template()):
@@ -37,7 +50,7 @@ class Pressure(Term):
                                      P[j].rho0 * self.s.c, same, self.riemann)
         if ti.static(self.tensile > 0.0):
             if same and P[i].phase == LIQUID:
-                f = self.s.W(r, i, j, 1.0) / self.w_dx
+                f = self.s.W(r, i, j, 1.0) / self.w_spacing(i, j)
                 pij += pressure.artificial_stress(P[i].p, P[j].p, f, self.tensile)
         ret -= Vj * pij * dwr * e  # times V_i / m_i = 1 / rho_i in the pass
 
