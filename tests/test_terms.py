@@ -39,6 +39,7 @@ def test_the_default_step_is_made_of_the_six_terms_and_switches_drop_them():
     assert [d["term"] for d in terms.describe(off)] == ["Density", "Pressure"]
 
 
+@pytest.mark.slow
 def test_the_own_side_shift_lets_the_rows_round_a_void_in_the_liquid_move_into_it():
     """A void two spacings under a drop's surface (liquid particles taken out, nothing in
     their place): the surface row between it and the gas has normals (into the liquid) from
