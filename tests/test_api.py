@@ -26,6 +26,7 @@ def test_bad_input_is_a_config_error_with_the_cli_message(tmp_path):
     assert not (tmp_path / "b").exists()
 
 
+@pytest.mark.slow  # the fast tier's Dask sweep is tests/test_sweep.py's
 def test_sweep_from_python_writes_the_map_and_returns_its_scores(tmp_path):
     pytest.importorskip("dask.distributed")
     res = td.sweep(tmp_path / "sw", we=[20], x=[0.0, 0.6], quality="custom", t_end=0.1,

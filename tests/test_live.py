@@ -120,6 +120,7 @@ def test_particle_discs_leave_no_holes_inside_the_drops(res):
         assert (img[inside].min(1) > 240).mean() < 0.005  # white: a hole between discs
 
 
+@pytest.mark.slow  # three collision runs, two compiles
 def test_a_restart_with_new_inputs_reuses_the_kernels_and_matches_a_fresh_run():
     """The live window's restart: a run of new We, x, Delta in the old pool (same solver, so no
     compile) takes the same steps as a run built from scratch."""

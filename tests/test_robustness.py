@@ -113,7 +113,9 @@ def small_disk(tmp_path):
         subprocess.run(["umount", "-l", str(d)])
 
 
-@pytest.mark.parametrize("size", ["1m", "2m", "5m"])
+# the fast tier keeps one disk size (the cheapest); the full tier all three
+@pytest.mark.parametrize("size", [pytest.param("1m", marks=pytest.mark.slow),
+                                  pytest.param("2m", marks=pytest.mark.slow), "5m"])
 def test_a_full_disk_is_one_line_exit_1_and_keeps_what_was_written(small_disk, size):
     out = small_disk(size) / "run"
     p = _run(*SHORT, *ONE, "--out", str(out))

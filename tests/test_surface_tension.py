@@ -123,7 +123,7 @@ def test_net_csf_force_removed_where_the_curvature_varies():
     assert np.abs(net).max() < 1e-12 * total
 
 
-@pytest.mark.parametrize("across", [2, 4])
+@pytest.mark.parametrize("across", [2, pytest.param(4, marks=pytest.mark.slow)])
 def test_a_flat_sheet_thinner_than_the_support_has_no_curvature_with_same_face(across):
     # a frozen water sheet 0.1 D thick, `across` particles, far from its ends: a flat
     # interface, so kappa = 0 and no CSF force. With every valid neighbour in the curvature
