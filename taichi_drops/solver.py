@@ -51,7 +51,8 @@ class Solver:
         # (the rate pass's slot 0 is the density rate, which every term of it may add to)
         self.terms = [cls(self, cfg) for cls in terms.select(cfg)]
         self.width = {}
-        for name, first in (("outer", 0), ("pressure", 0), ("rate", 1)):
+        # (the pressure pass's terms all add to one shared force sum: no slots of their own)
+        for name, first in (("outer", 0), ("rate", 1)):
             k = first
             for t in self.terms:
                 if name in t.passes:

@@ -48,7 +48,6 @@ class Term:
 
     def __init__(self, solver: Any, cfg: Config):
         self.s = solver
-        self.choice = getattr(cfg, self.option) if self.option else ""
         self.k = 0  # first accumulator entry of this term in its pass (set by the solver)
 
     @classmethod
@@ -109,7 +108,9 @@ def register(cls: type[Term]) -> type[Term]:
 
 
 def select(cfg: Config) -> list[type[Term]]:
-    """The registered terms ``cfg`` selects, in registration order (the order of the sums)."""
+    """The registered terms ``cfg`` selects, in registration order: within one pass that is the
+    order of the sums (density before shift, pressure before dissipation, CSF before viscosity,
+    as the imports below give it; tests/test_terms.py pins it)."""
     from . import density, pressure, shift, surface, viscosity  # noqa: F401  (registration)
     return [cls for cls in REGISTRY if cls.wanted(cfg)]
 

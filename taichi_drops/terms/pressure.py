@@ -70,7 +70,9 @@ class Dissipation(Term):
     def __init__(self, solver, cfg):
         super().__init__(solver, cfg)
         self.monaghan = cfg.dissipation == "monaghan"
-        self.cfg = cfg
+        # Monaghan's alpha, beta (compile-time): liquid pairs, gas pairs, mixed pairs the mean
+        self.ab_liquid = (float(cfg.alpha_liquid), float(cfg.beta_liquid))
+        self.ab_gas = (float(cfg.alpha_gas), float(cfg.beta_gas))
 
     @ti.func
     def pressure_pair(self, i, j, d, r, dwr, e, Vj, same, ret: ti.template()):
@@ -82,14 +84,14 @@ class Dissipation(Term):
             Zj = P[j].rho0 * c
             ret += Vj * pressure.riemann_dissipation(Zi, Zj, same, uij.dot(e), c, dwr) * e
         else:
-            alpha = 0.5 * (self.cfg.alpha_liquid + self.cfg.alpha_gas)
-            beta = 0.5 * (self.cfg.beta_liquid + self.cfg.beta_gas)
+            alpha = 0.5 * (self.ab_liquid[0] + self.ab_gas[0])
+            beta = 0.5 * (self.ab_liquid[1] + self.ab_gas[1])
             if same:
-                alpha = self.cfg.alpha_gas
-                beta = self.cfg.beta_gas
+                alpha = self.ab_gas[0]
+                beta = self.ab_gas[1]
                 if P[i].phase == LIQUID:
-                    alpha = self.cfg.alpha_liquid
-                    beta = self.cfg.beta_liquid
+                    alpha = self.ab_liquid[0]
+                    beta = self.ab_liquid[1]
             pi_ij = pressure.monaghan_pi(uij, d, r, P[i].h, P[j].h, P[i].rho, P[j].rho,
                                          c, alpha, beta)
             # eq. (16): a_i -= m_j Pi_ij grad W; divided by 1/rho_i in the pass
