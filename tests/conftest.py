@@ -2,13 +2,12 @@
 then get the numbers the first simulation of a process gets, and its kernels load from the
 offline cache instead of compiling again (runtime.fresh).
 
-The fast tier's tests are small runs whose time is mostly kernel compiles, so they compile
-without Taichi's own IR optimisation passes (``TI_ADVANCED_OPTIMIZATION=0``; LLVM still
-optimises): measured on the stretching preset at 10/D, 30 outer steps, one thread, a cold
-cache: 17.6 s against 32.0 s, while a step runs about 13 % slower (bench, 19,600 particles).
-The full tier's long physics checks keep the default. The setting reaches the subprocesses a
-test starts through the environment. Results are the same physics either way: every test's
-tolerance holds for both."""
+Most tests are small runs whose time is mostly kernel compiles, so they compile without
+Taichi's own IR optimisation passes (``TI_ADVANCED_OPTIMIZATION=0``; LLVM still optimises):
+measured on the stretching preset at 10/D, 30 outer steps, one thread, a cold cache: 17.6 s
+against 32.0 s, while a step runs about 13 % slower (bench, 19,600 particles). The long physics
+checks, marked ``optimised``, keep the default. The setting reaches the subprocesses a test
+starts through the environment. It changes no physics: every tolerance holds either way."""
 
 import pytest
 
@@ -22,6 +21,6 @@ def taichi_runtime():
 
 @pytest.fixture(autouse=True)
 def fresh_taichi(request, taichi_runtime, monkeypatch):
-    slow = request.node.get_closest_marker("slow") is not None
-    monkeypatch.setenv("TI_ADVANCED_OPTIMIZATION", "1" if slow else "0")
+    optimised = request.node.get_closest_marker("optimised") is not None
+    monkeypatch.setenv("TI_ADVANCED_OPTIMIZATION", "1" if optimised else "0")
     return runtime.fresh()

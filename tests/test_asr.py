@@ -80,6 +80,7 @@ def test_neighbour_sets_complete_with_variable_h():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_translation_with_asr_matches_uniform():
     rows = asr_checks.physics(resolution=20, cases=("translation",), quick=True)
     for r in rows:
@@ -87,6 +88,7 @@ def test_translation_with_asr_matches_uniform():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_static_drop_in_banded_gas():
     rows = asr_checks.static(resolution=16, t_end=1.0, box=(3.0, 2.5))
     for r in rows:
@@ -94,6 +96,7 @@ def test_static_drop_in_banded_gas():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_laplace_with_asr_matches_uniform():
     rows = asr_checks.physics(resolution=20, cases=("laplace",), quick=True)
     for r in rows:

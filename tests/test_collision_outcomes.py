@@ -24,6 +24,7 @@ from taichi_drops import cli, compare
     ("stretching", "stretching_separation", None),
 ])
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_preset_outcome(preset, expected, t_end, tmp_path):
     out = tmp_path / preset
     more = ["--t-end", str(t_end)] if t_end else []
@@ -37,6 +38,7 @@ def test_preset_outcome(preset, expected, t_end, tmp_path):
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_head_on_we30_sheet_spreads_and_holds_as_the_vof_reference(tmp_path):
     # Gerris at our parameters (quarter 64, full 64, quarter 128 cells per D, box 10 x 8,
     # gap 0.2): the merged liquid spreads to 3.31-3.75 D across the axis and holds together

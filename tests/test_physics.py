@@ -11,6 +11,7 @@ from taichi_drops.validation import collision, laplace, oscillation, translation
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_laplace_pressure_jump_and_spurious_currents():
     # static water drop R = 0.5 in air (ratio 1.2/998), sigma = 0.1, 20 per diameter
     m = laplace.measure(sigma=0.1, resolution=20, t_end=4.0, t_avg=2.0)
@@ -20,6 +21,7 @@ def test_laplace_pressure_jump_and_spurious_currents():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_mode2_period_and_sigma0_control():
     res = oscillation.run(sigma=0.1, resolution=20, periods=1.6, control=True)
     period = res[0]
@@ -39,6 +41,7 @@ def test_oscillation_fit_recovers_a_known_signal():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_translating_drop_keeps_its_area():
     area, spike = translation.run(resolution=20, t_end=5.0)
     assert area.passed, (area.measured, area.extra)
@@ -46,6 +49,7 @@ def test_translating_drop_keeps_its_area():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_collision_short_stable_conservative():
     # the geometry (box 8 x 5), shortened to t = 2; in a 5 x 3 box the debris at t = 2
     # is 1.27 % with the V_j CSF weight (8 particles): debris near 1 % is a few particles

@@ -7,6 +7,7 @@ from taichi_drops.validation import taylor_culick
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_rim_speed_within_10_percent_at_8_particles_across():
     # the acceptance (8 and 16 across, full size from `taichi-drops validate
     # taylor-culick`: 0.954 and 0.960 v_TC), on a shorter sheet (16 H, to 5 tau, fitted over
@@ -17,6 +18,7 @@ def test_rim_speed_within_10_percent_at_8_particles_across():
 
 
 @pytest.mark.slow
+@pytest.mark.optimised
 def test_two_particles_across_keep_their_tension_only_without_the_false_curvature():
     # 960 particles. The film is thinner than the curvature support: with every neighbour
     # the flipped normals of its two faces read as a curvature that squeezes it, and the rim
