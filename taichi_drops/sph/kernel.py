@@ -42,15 +42,51 @@ def dw(r, h):
 
 
 @ti.func
+def w_inv(r, ih):
+    """Eq. (12) at 1/h = ``ih``: W(r, h) with no division (the variable-h averages below)."""
+    s = r * ih
+    v = 0.0
+    if s < 1.0:
+        v = s * s * s - 6.0 * s + 6.0
+    elif s < 2.0:
+        t = 2.0 - s
+        v = t * t * t
+    return v * ih * ih * (1.0 / (3.0 * math.pi))
+
+
+@ti.func
+def dw_inv(r, ih):
+    """Eq. (12): dW/dr at 1/h = ``ih``, with no division."""
+    s = r * ih
+    g = 0.0
+    if s < 1.0:
+        g = 3.0 * s * s - 6.0
+    elif s < 2.0:
+        t = 2.0 - s
+        g = -3.0 * t * t
+    return g * ih * ih * ih * (1.0 / (3.0 * math.pi))
+
+
+@ti.func
 def w_bar(r, hi, hj):
-    """Eq. (13): symmetric kernel average W_ij = (W(r, h_i) + W(r, h_j)) / 2."""
-    return 0.5 * (w(r, hi) + w(r, hj))
+    """Eq. (13): symmetric kernel average W_ij = (W(r, h_i) + W(r, h_j)) / 2 (two reciprocals
+    per pair, which the compiler can hoist out of i's neighbour loop, instead of four
+    divisions)."""
+    ihi = 1.0 / hi
+    out = w_inv(r, ihi)
+    if hj != hi:
+        out = 0.5 * (out + w_inv(r, 1.0 / hj))
+    return out
 
 
 @ti.func
 def dw_bar(r, hi, hj):
     """Eq. (14): symmetric gradient average; grad_i W_ij = dw_bar * r_ij / r."""
-    return 0.5 * (dw(r, hi) + dw(r, hj))
+    ihi = 1.0 / hi
+    out = dw_inv(r, ihi)
+    if hj != hi:
+        out = 0.5 * (out + dw_inv(r, 1.0 / hj))
+    return out
 
 
 @ti.func
