@@ -38,7 +38,7 @@ class Solver:
         self.uniform_h = not (cfg.asr or cfg.thin_levels > 0)
         self.h = float(cfg.h)
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin,
-                             variable_h=not self.uniform_h)
+                             variable_h=not self.uniform_h, blocks=cfg.asr)
         self.c = cfg.c_sound
         # the physical inputs that follow We, x and Delta are runtime values (sigma, mu_L,
         # mu_G), so a run of new inputs on the same particle layout reuses the compiled kernels

@@ -1,6 +1,7 @@
 """Kernel and neighbour search by their properties (validation case `kernel`)."""
 
 import numpy as np
+import pytest
 
 from taichi_drops.sph.kernel import dw_np, lattice_sum, w_np
 from taichi_drops.validation import kernel_checks
@@ -28,10 +29,13 @@ def test_kernel_is_c2_and_compact():
     assert dw_np(0.0, h) < 0.0
 
 
-def test_neighbour_search_detects_a_wrong_radius():
+@pytest.mark.parametrize("blocks", [True, False])
+def test_neighbour_search_detects_a_wrong_radius(blocks):
+    # variable h (up to 4 h0: reaches of 2 to 9 rows, so the block ordering scans both ways)
+    # in a box of 60 x 45 cells (blocks cut at both edges), after drift across the edges;
     # the brute-force comparison can fail: a grid built for too small an h misses pairs
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03) == 0
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, bound=False) > 0
+    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, blocks=blocks) == 0
+    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, bound=False, blocks=blocks) > 0
 
 
 def test_uniform_grid_search_after_drift_across_the_box():

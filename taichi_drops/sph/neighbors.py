@@ -8,6 +8,14 @@ every particle that can reach i (with adaptive resolution h varies smoothly in s
 bound is local: asr.py sets it; at uniform resolution hr = h and the scan is 5 x 5 cells).
 A row of cells is one contiguous range of records (except where it wraps around the periodic
 box). Partners are found even after each particle drifts by up to skin * h since the rebuild.
+
+With adaptive resolution the coarse gas particles reach over many rows of the fine cells, and a
+row costs a few cache misses whatever it holds (the paper's two-drop box at D/40: 520,000 rows
+and 1.43 million candidates per pass, about 50 ns a row and 4 ns a candidate, measured 30 ms
+a pass). So there the cells are ordered in blocks of BLOCK x BLOCK (row-major over the blocks,
+row-major inside each): a particle whose reach spans at least BLOCK_SCAN rows takes whole
+blocks, one contiguous range per row of blocks, and the others take their rows of cells cut
+at the block edges.
 """
 
 
@@ -17,6 +25,9 @@ import taichi as ti
 
 from ..state import ParticleState
 from .kernel import SUPPORT
+
+BLOCK = 8  # cells per side of a block (the block ordering)
+BLOCK_SCAN = 4  # reach in rows from which a particle scans whole blocks
 
 
 @ti.func
@@ -33,7 +44,7 @@ class CellGrid:
     the scan and the candidate test use it as a compile-time constant."""
 
     def __init__(self, state: ParticleState, box: tuple[float, float], h_cell: float,
-                 skin: float = 0.2, variable_h: bool = False):
+                 skin: float = 0.2, variable_h: bool = False, blocks: bool = False):
         self.state = state
         self.box = ti.Vector([float(box[0]), float(box[1])])
         self.h_cell = float(h_cell)
@@ -41,6 +52,7 @@ class CellGrid:
         # uniform h: the scan is a compile-time number of cells (unrolled rows: 20-25 % faster
         # per pass than a runtime reach, measured on the square-droplet bench at 50k particles)
         self.variable_h = bool(variable_h)
+        self.blocks = bool(blocks) and self.variable_h  # the block ordering (module docstring)
         size = 0.5 * SUPPORT * h_cell * (1.0 + skin)
         self.nx = math.floor(box[0] / size)
         self.ny = math.floor(box[1] / size)
@@ -72,6 +84,23 @@ class CellGrid:
         c = ti.cast(ti.floor(x / self.cell_size), ti.i32)
         return ti.min(ti.max(c[0], 0), self.nx - 1), ti.min(ti.max(c[1], 0), self.ny - 1)
 
+    @ti.func
+    def rank(self, cx, cy):
+        """Place of cell (cx, cy) in the sort order: row-major, or in the block ordering."""
+        out = cy * self.nx + cx
+        if ti.static(self.blocks):
+            bx, by = cx // BLOCK, cy // BLOCK
+            bw = ti.min(BLOCK, self.nx - bx * BLOCK)
+            out = self.block_base(bx, by) + (cy - by * BLOCK) * bw + cx - bx * BLOCK
+        return out
+
+    @ti.func
+    def block_base(self, bx, by):
+        """Rank of the first cell of block (bx, by); bx = number of blocks in a row gives the
+        end of block row by. Every block row but the last is BLOCK cells high."""
+        bh = ti.min(BLOCK, self.ny - by * BLOCK)
+        return by * BLOCK * self.nx + ti.min(bx * BLOCK, self.nx) * bh
+
     @ti.kernel
     def _bin(self):
         for c in range(self.nx * self.ny):
@@ -82,10 +111,10 @@ class CellGrid:
             x = P[i].x - self.box * ti.floor(P[i].x / self.box)  # wrap into [0, L)
             P[i].x = x
             cx, cy = self.cell_xy(x)
-            c = cy * self.nx + cx
+            c = self.rank(cx, cy)
             self.cell_of[i] = c
             ti.atomic_add(self.count[c], 1)
-            ti.atomic_or(self.phases[c], 1 << P[i].phase)
+            ti.atomic_or(self.phases[cy * self.nx + cx], 1 << P[i].phase)
 
     @ti.kernel
     def _prefix(self):
@@ -229,6 +258,62 @@ class CellGrid:
                     task(i, j, d, ti.sqrt(r2), ret)
 
     @ti.func
+    def _scan_range(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
+                    lo, hi_, img):
+        """The pairs of i among records lo ... hi_ - 1 seen through the periodic image img
+        (variable h)."""
+        P = ti.static(self.state.P)
+        xi = P[i].x
+        hi = P[i].h
+        for j in range(lo, hi_):
+            d = (xi - P[j].x) - img
+            r2 = d.dot(d)
+            reach = SUPPORT * scale * ti.max(hi, P[j].h)
+            if r2 < reach * reach:
+                task(i, j, d, ti.sqrt(r2), ret)
+
+    @ti.func
+    def _scan_row_in_blocks(self, i, scale: ti.template(), task: ti.template(),
+                            ret: ti.template(), cx, cy, kx, oy, wrap):
+        """Row cy + oy, columns cx - kx ... cx + kx, in the block ordering: one range per block
+        the row crosses (and per side of the periodic seam)."""
+        y, ky_ = self._wrap_cell(cy + oy, self.ny)
+        xx = cx - kx
+        end = cx + kx
+        while xx <= end:
+            xw, kx_ = self._wrap_cell(xx, self.nx)
+            bx = xw // BLOCK
+            last = ti.min(ti.min(bx * BLOCK + BLOCK, self.nx) - 1, xw + end - xx)
+            img = self.box * (ti.Vector([kx_, ky_]) + wrap)
+            self._scan_range(i, scale, task, ret, self.start[self.rank(xw, y)],
+                             self.start[self.rank(last, y) + 1], img)
+            xx += last - xw + 1
+
+    @ti.func
+    def _scan_blocks(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
+                     cx, cy, kx, ky, wrap):
+        """Every block that holds a cell of the window (cx +- kx, cy +- ky): one contiguous
+        range per row of blocks (and per side of the periodic seam). A superset of the window;
+        a record met twice comes through two images, at most one of them in reach (the window
+        is at most half the box)."""
+        yy = cy - ky
+        yend = cy + ky
+        while yy <= yend:
+            yw, ky_ = self._wrap_cell(yy, self.ny)
+            by = yw // BLOCK
+            ylast = ti.min(ti.min(by * BLOCK + BLOCK, self.ny) - 1, yw + yend - yy)
+            xx = cx - kx
+            xend = cx + kx
+            while xx <= xend:
+                xw, kx_ = self._wrap_cell(xx, self.nx)
+                last = ti.min(self.nx - 1, xw + xend - xx)
+                img = self.box * (ti.Vector([kx_, ky_]) + wrap)
+                self._scan_range(i, scale, task, ret, self.start[self.block_base(xw // BLOCK, by)],
+                                 self.start[self.block_base(last // BLOCK + 1, by)], img)
+                xx += last - xw + 1
+            yy += ylast - yw + 1
+
+    @ti.func
     def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
         """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
         compile-time constant."""
@@ -237,8 +322,15 @@ class CellGrid:
         cx, cy = self.cell_xy(xi - self.box * wrap)
         if ti.static(self.variable_h):
             kx, ky = self.reach_cells(i, scale)
-            for oy in range(-ky, ky + 1):
-                self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap)
+            if ti.static(self.blocks):
+                if ky >= BLOCK_SCAN:
+                    self._scan_blocks(i, scale, task, ret, cx, cy, kx, ky, wrap)
+                else:
+                    for oy in range(-ky, ky + 1):
+                        self._scan_row_in_blocks(i, scale, task, ret, cx, cy, kx, oy, wrap)
+            else:
+                for oy in range(-ky, ky + 1):
+                    self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap)
         else:
             kx, ky = ti.static(self.static_reach(scale))
             for oy in ti.static(range(-ky, ky + 1)):

@@ -67,7 +67,8 @@ class _Counter:
 
 
 def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1,
-                       bound: bool = True, spread: float = 3.0, drift: float = 0.9) -> int:
+                       bound: bool = True, spread: float = 3.0, drift: float = 0.9,
+                       blocks: bool = True) -> int:
     """Particles whose cell-search partners differ from brute force (count or ids), or that
     have another phase within 2 max(h_i, h_j) without the interface flag.
 
@@ -76,7 +77,8 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     (``spread=0``: uniform h, the grid's compile-time scan). ``bound=False`` sets hr = h (no
     bound on the neighbours' h): the comparison must then fail. After the rebuild every
     particle drifts by up to ``drift`` times the skin margin, across the box edges too
-    (positions are wrapped at rebuild only).
+    (positions are wrapped at rebuild only). ``blocks``: the block ordering adaptive
+    resolution uses (neighbors.py; False: row-major cells, as refined thin liquid alone).
     """
     rng = np.random.default_rng(seed)
     skin = 0.1
@@ -87,7 +89,7 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     st = ParticleState(n)
     st.load(dict(x=x, h=h, m=np.ones(n), rho=np.ones(n), rho0=np.ones(n),
                  phase=phase.astype(np.int32)))
-    grid = CellGrid(st, box, h0, skin=skin, variable_h=spread > 0.0)
+    grid = CellGrid(st, box, h0, skin=skin, variable_h=spread > 0.0, blocks=blocks)
     grid.rebuild()
     snap = st.snapshot(("x", "h", "pid"))
     ang = rng.random(n) * 2.0 * np.pi
