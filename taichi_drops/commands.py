@@ -524,8 +524,9 @@ def bench(args: argparse.Namespace) -> int:
 
 def _bench_asr(args: argparse.Namespace) -> int:
     """ASR on over a real collision (to --sim-time, impact included) against uniform timed over
-    --steps outer steps and scaled per unit simulated time (the issue allows it: the uniform
-    run's cost per step hardly changes before the impact)."""
+    --steps outer steps and scaled per unit simulated time (the uniform run's cost per step
+    hardly changes before the impact, but its steps are longer there); with --sim-time also the
+    speed-up per outer step and the step sizes of both over the same first steps."""
     from .bench import two_drop_box
 
     steps = 20 if args.steps is None else args.steps
@@ -554,9 +555,22 @@ def _bench_asr(args: argparse.Namespace) -> int:
     speedup = off["wall_per_unit_time"] / on["wall_per_unit_time"]
     print(f"speed-up (wall time per unit simulated time, off / on): {speedup:.1f}x; "
           f"particles {off['n']} / {on['n']} = {off['n'] / on['n']:.1f}x")
+    extra = {}
+    if args.sim_time:
+        # the uniform run is timed before the impact, where its steps are longer than over a
+        # window with the impact in it; both runs take their steps from the same limits (the
+        # finest h, the largest speed and force), so over the same first steps their step
+        # sizes must agree, and then the wall time per outer step is the like-for-like ratio
+        window = two_drop_box(True, steps, **over)
+        per_step = (off["wall_s"] / off["outer_steps"]) / (on["wall_s"] / on["outer_steps"])
+        dt_ratio = window["simulated_time"] / off["simulated_time"]
+        print(f"the first {steps} outer steps: ASR on {window['simulated_time']:.4g} D/U, off "
+              f"{off['simulated_time']:.4g} D/U (ratio {dt_ratio:.3f}); speed-up per outer "
+              f"step (off / on over the collision): {per_step:.1f}x")
+        extra = dict(window=window, dt_ratio_window=dt_ratio, speedup_per_outer_step=per_step)
     if args.json:
         _write_json(Path(args.json), dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, on=on,
-                                          off=off, speedup=speedup))
+                                          off=off, speedup=speedup, **extra))
     return 0
 
 

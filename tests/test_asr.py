@@ -104,16 +104,26 @@ def test_laplace_with_asr_matches_uniform():
 
 
 @pytest.mark.slow
-def test_asr_bench_times_a_collision_with_its_events():
+def test_asr_bench_times_a_collision_with_its_events(tmp_path, capsys):
     """bench --case asr --sim-time: the ASR case runs from t = 0 through the contact (gap 0.25:
     contact at t = 0.25) to t = 0.35 and reports its adaptation calls and events; small box and
     resolution (the real bench is 30 D x 20 D at D/40). Events come once the interface
-    deforms: none here by t = 0.8 at 12/D, 126 splits and 72 merges to t = 1 at 20/D in 8 x 5."""
-    from taichi_drops.bench import two_drop_box
+    deforms: none here by t = 0.8 at 12/D, 126 splits and 72 merges to t = 1 at 20/D in 8 x 5.
+    Over the same first outer steps both runs take steps of the same size (the same limits)."""
+    import json
 
-    on = two_drop_box(True, sim_time=0.35, resolution=12, box=(5.0, 3.0), gap=0.25)
+    from taichi_drops import cli
+
+    out = tmp_path / "b.json"
+    assert cli.main(["bench", "--case", "asr", "--sim-time", "0.35", "--steps", "3",
+                     "--set", "numerics.resolution=12", "--set", "case.box=5,3",
+                     "--set", "case.gap=0.25", "--json", str(out)]) == 0
+    assert "speed-up per outer step" in capsys.readouterr().out
+    res = json.loads(out.read_text())
+    on, off = res["on"], res["off"]
     assert on["t_end"] == pytest.approx(0.35) and on["simulated_time"] > 0.3
     assert on["asr_events"]["calls"] > 0 and set(on["asr_events"]) >= {"split", "merge"}
     assert 0.0 < on["asr_share"] < 1.0 and on["wall_per_unit_time"] > 0
-    off = two_drop_box(False, 3, resolution=12, box=(5.0, 3.0), gap=0.25)
     assert off["outer_steps"] == 3 and off["asr_events"]["calls"] == 0
+    assert res["window"]["outer_steps"] == 3 and res["speedup_per_outer_step"] > 0
+    assert res["dt_ratio_window"] == pytest.approx(1.0, abs=0.1)
