@@ -16,55 +16,51 @@ SUPPORT = 2.0  # kernel support radius in units of h
 
 
 @ti.func
-def w(r, h):
-    """Eq. (12): Yang-Liu kernel value W(r, h)."""
-    s = r / h
+def _shape(s):
+    """Eq. (12) without its factor 1/(3 pi h^2): the polynomial at s = r/h."""
     v = 0.0
     if s < 1.0:
         v = s * s * s - 6.0 * s + 6.0
     elif s < 2.0:
         t = 2.0 - s
         v = t * t * t
-    return v / (3.0 * math.pi * h * h)
+    return v
+
+
+@ti.func
+def _slope(s):
+    """d/ds of :func:`_shape`."""
+    g = 0.0
+    if s < 1.0:
+        g = 3.0 * s * s - 6.0
+    elif s < 2.0:
+        t = 2.0 - s
+        g = -3.0 * t * t
+    return g
+
+
+@ti.func
+def w(r, h):
+    """Eq. (12): Yang-Liu kernel value W(r, h)."""
+    return _shape(r / h) / (3.0 * math.pi * h * h)
 
 
 @ti.func
 def dw(r, h):
     """Eq. (12): radial derivative dW/dr of the Yang-Liu kernel."""
-    s = r / h
-    g = 0.0
-    if s < 1.0:
-        g = 3.0 * s * s - 6.0
-    elif s < 2.0:
-        t = 2.0 - s
-        g = -3.0 * t * t
-    return g / (3.0 * math.pi * h * h * h)
+    return _slope(r / h) / (3.0 * math.pi * h * h * h)
 
 
 @ti.func
 def w_inv(r, ih):
     """Eq. (12) at 1/h = ``ih``: W(r, h) with no division (the variable-h averages below)."""
-    s = r * ih
-    v = 0.0
-    if s < 1.0:
-        v = s * s * s - 6.0 * s + 6.0
-    elif s < 2.0:
-        t = 2.0 - s
-        v = t * t * t
-    return v * ih * ih * (1.0 / (3.0 * math.pi))
+    return _shape(r * ih) * ih * ih * (1.0 / (3.0 * math.pi))
 
 
 @ti.func
 def dw_inv(r, ih):
     """Eq. (12): dW/dr at 1/h = ``ih``, with no division."""
-    s = r * ih
-    g = 0.0
-    if s < 1.0:
-        g = 3.0 * s * s - 6.0
-    elif s < 2.0:
-        t = 2.0 - s
-        g = -3.0 * t * t
-    return g * ih * ih * ih * (1.0 / (3.0 * math.pi))
+    return _slope(r * ih) * ih * ih * ih * (1.0 / (3.0 * math.pi))
 
 
 @ti.func
