@@ -5,7 +5,10 @@ Tolerances (issue 17's acceptance), stated in each row:
   - outcome: the reference's class;
   - largest extents across and along the axis, t_breakup: inside the range the reference runs
     at these parameters span, widened by 5 % (their spread from grid and imposed symmetry is
-    the reference's own uncertainty); with one reference run, within 15 % of it;
+    the reference's own uncertainty); with one reference run, within 15 % of it. Runs of one
+    domain (all full, or all quarter) at several grids are a grid study, whose finest level is
+    its best estimate: then within 15 % of the finest (We 53, x 0.8: 64 and 128 cells per D;
+    We 30 head-on mixes quarter and full runs, so its range stands);
   - main-fragment area: within 15 % of the finest run; speed: within 0.05 U of it;
   - satellite share of the liquid: within a factor 2 of the finest run (at most 1 % where it
     has none); debris (fragments under 5 particles): at most 1 % of the liquid.
@@ -60,11 +63,18 @@ def _range_row(case: str, q: str, measured: float | None, values: list[float | N
         note = f"reference range {min(vals):g}-{max(vals):g} {unit}, widened by 5 %"
     else:
         lo, hi = e * (1 - SINGLE_TOL), e * (1 + SINGLE_TOL)
-        note = f"within 15 % of the one reference run {unit}"
+        note = f"within 15 % of the finest reference run {unit}"
     r = Result(case, q, measured, e, max(abs(lo - e), abs(hi - e)) / abs(e), note=note,
                extra=dict(lo=lo, hi=hi, reference=values))
     r.passed = bool(lo <= measured <= hi)
     return r
+
+
+def ranged(cands: list) -> list:
+    """The reference runs whose values span the extents' and t_breakup's range (finest
+    first): all of them where their domains differ, the finest alone where they are one grid
+    study (one domain at several grids)."""
+    return cands[:1] if len({r.mode for r in cands}) == 1 else cands
 
 
 def compare(path: str | Path, name: str | None = None) -> dict:
@@ -84,7 +94,7 @@ def compare(path: str | Path, name: str | None = None) -> dict:
     ref = cands[0]
     case = f"vof {ref.name}"
     mine = shape.summarise(got["series"])
-    theirs = [shape.summarise(r.series) for r in cands]
+    theirs = [shape.summarise(r.series) for r in ranged(cands)]
     rows: list[Result] = []
     if abs(cfg["we"] - ref.we) > 1e-6 or abs(cfg["x"] - ref.x) > 1e-6 or \
             abs(cfg.get("delta", 1.0) - 1.0) > 1e-9:

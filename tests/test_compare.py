@@ -32,8 +32,15 @@ def test_reference_cases_and_their_outcomes():
     assert refs.matching(30.0, 0.0)[0].name == "We30_x0_c128"  # finest first
     assert refs.matching(3.0, 0.0) == []
     # the grid study's coarse runs never widen a comparison range, and are reachable by level
-    assert [r.cells_per_d for r in refs.matching(53.0, 0.8)] == [64]
+    assert [r.cells_per_d for r in refs.matching(53.0, 0.8)] == [128, 64]
     assert [r.name for r in refs.matching(53.0, 0.8, cells=32)] == ["We53_x0.8_c32"]
+    # the range rows: We 30 spans its quarter and full runs, We 53 (full at 64 and 128, a
+    # grid study) takes its finest level
+    from taichi_drops.compare import ranged
+
+    assert [r.name for r in ranged(refs.matching(30.0, 0.0))] == [
+        "We30_x0_c128", "We30_x0_c64_full", "We30_x0_c64"]
+    assert [r.name for r in ranged(refs.matching(53.0, 0.8))] == ["We53_x0.8_c128"]
     c = refs.load("We53_x0.8_c64").contours(5.0)
     assert c and all(p.shape[1] == 2 for p in c)
 
