@@ -29,6 +29,7 @@ def test_reference_cases_and_their_outcomes():
     out = {n: refs.load(n).outcome for n in refs.names()}
     assert out["We30_x0_c128"] == "transverse_separation"
     assert out["We53_x0.8_c64"] == "stretching_separation"
+    assert out["We53_x0.8_c128"] == "stretching_separation"  # by eye (class_note)
     assert refs.matching(30.0, 0.0)[0].name == "We30_x0_c128"  # finest first
     assert refs.matching(3.0, 0.0) == []
     # the grid study's coarse runs never widen a comparison range, and are reachable by level

@@ -52,7 +52,9 @@ class Reference:
 
     @property
     def outcome(self) -> str:
-        cls = self.summary.get("auto_class", "")
+        """The class read from the shapes where it was (``class_by_eye``, with its reason in
+        ``class_note``), else post.py's automatic one."""
+        cls = self.summary.get("class_by_eye") or self.summary.get("auto_class", "")
         return next((o for k, o in _CLASSES if cls.startswith(k)), "unsettled")
 
     @cached_property
