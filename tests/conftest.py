@@ -24,3 +24,9 @@ def fresh_taichi(request, taichi_runtime, monkeypatch):
     optimised = request.node.get_closest_marker("optimised") is not None
     monkeypatch.setenv("TI_ADVANCED_OPTIMIZATION", "1" if optimised else "0")
     return runtime.fresh()
+
+
+def pytest_collection_modifyitems(items):
+    """The long physics checks first: the workers then steal the short tests from behind
+    them, instead of one long check running alone at the end of the suite."""
+    items.sort(key=lambda item: item.get_closest_marker("optimised") is None)

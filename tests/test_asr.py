@@ -98,7 +98,11 @@ def test_static_drop_in_banded_gas():
 @pytest.mark.slow
 @pytest.mark.optimised
 def test_laplace_with_asr_matches_uniform():
-    rows = asr_checks.physics(resolution=20, cases=("laplace",), quick=True)
+    # the ASR-off run is the uniform Laplace check (sigma 0.1, 20/D: jump within 10 %,
+    # spurious max|u| under 0.1 of sqrt(sigma/rho R), averaged over t in [2, 3]), asserted here
+    # so that the suite runs that drop once
+    rows = asr_checks.physics(resolution=20, cases=("laplace",), quick=True, with_off=True)
+    assert {r.case for r in rows} == {"laplace", "laplace (ASR off)", "asr-laplace"}
     for r in rows:
         assert r.passed, (r.case, r.quantity, r.measured, r.tolerance, r.extra)
 

@@ -7,17 +7,7 @@ import math
 
 import pytest
 
-from taichi_drops.validation import collision, laplace, oscillation, translation
-
-
-@pytest.mark.slow
-@pytest.mark.optimised
-def test_laplace_pressure_jump_and_spurious_currents():
-    # static water drop R = 0.5 in air (ratio 1.2/998), sigma = 0.1, 20 per diameter
-    m = laplace.measure(sigma=0.1, resolution=20, t_end=4.0, t_avg=2.0)
-    rel = m["dp"] / (0.1 / 0.5) - 1.0
-    assert abs(rel) < 0.10, m
-    assert m["u_max"] < 0.1, m
+from taichi_drops.validation import collision, oscillation, translation
 
 
 @pytest.mark.slow

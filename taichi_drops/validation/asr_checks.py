@@ -141,9 +141,10 @@ def count(resolution: int = 40, t_end: float = 0.05, **overrides) -> list[Result
 
 def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillation",
                                                             "translation"),
-            quick: bool = False, **overrides) -> list[Result]:
+            quick: bool = False, with_off: bool = False, **overrides) -> list[Result]:
     """The solver's analytic cases with ASR on (each must pass), and the difference of every
-    measured figure from ASR off, which must stay below that figure's tolerance."""
+    measured figure from ASR off, which must stay below that figure's tolerance; ``with_off``
+    also returns the ASR-off rows themselves (each must pass too: the uniform check)."""
     from . import laplace, oscillation, translation
 
     runs = {
@@ -161,6 +162,9 @@ def physics(resolution: int = 20, cases: tuple[str, ...] = ("laplace", "oscillat
         on = runs[name](asr=True, **overrides)
         off = runs[name](asr=False, **overrides)
         out += on
+        if with_off:
+            out += [Result(f"{r.case} (ASR off)", r.quantity, r.measured, r.expected,
+                           r.tolerance, goal=r.goal, extra=r.extra) for r in off]
         for a, b in zip(on, off, strict=True):
             if not math.isfinite(a.tolerance):
                 continue  # reported-only rows have no tolerance to compare against
