@@ -273,21 +273,34 @@ class CellGrid:
                 task(i, j, d, ti.sqrt(r2), ret)
 
     @ti.func
-    def _scan_row_in_blocks(self, i, scale: ti.template(), task: ti.template(),
-                            ret: ti.template(), cx, cy, kx, oy, wrap):
-        """Row cy + oy, columns cx - kx ... cx + kx, in the block ordering: one range per block
-        the row crosses (and per side of the periodic seam)."""
-        y, ky_ = self._wrap_cell(cy + oy, self.ny)
+    def _scan_x(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(), cx, kx,
+                y, by, ky_, wrap, whole: ti.template()):
+        """Columns cx - kx ... cx + kx in the block ordering, cut at the periodic seam: of row
+        y, one range per block the row crosses, or (``whole``) of block row by, one range of
+        whole blocks."""
         xx = cx - kx
         end = cx + kx
         while xx <= end:
             xw, kx_ = self._wrap_cell(xx, self.nx)
-            bx = xw // BLOCK
-            last = ti.min(ti.min(bx * BLOCK + BLOCK, self.nx) - 1, xw + end - xx)
+            last, lo, hi_ = 0, 0, 0
+            if ti.static(whole):
+                last = ti.min(self.nx - 1, xw + end - xx)
+                lo = self.start[self.block_base(xw // BLOCK, by)]
+                hi_ = self.start[self.block_base(last // BLOCK + 1, by)]
+            else:
+                last = ti.min(ti.min((xw // BLOCK + 1) * BLOCK, self.nx) - 1, xw + end - xx)
+                lo = self.start[self.rank(xw, y)]
+                hi_ = self.start[self.rank(last, y) + 1]
             img = self.box * (ti.Vector([kx_, ky_]) + wrap)
-            self._scan_range(i, scale, task, ret, self.start[self.rank(xw, y)],
-                             self.start[self.rank(last, y) + 1], img)
+            self._scan_range(i, scale, task, ret, lo, hi_, img)
             xx += last - xw + 1
+
+    @ti.func
+    def _scan_row_in_blocks(self, i, scale: ti.template(), task: ti.template(),
+                            ret: ti.template(), cx, cy, kx, oy, wrap):
+        """Row cy + oy, columns cx - kx ... cx + kx, in the block ordering."""
+        y, ky_ = self._wrap_cell(cy + oy, self.ny)
+        self._scan_x(i, scale, task, ret, cx, kx, y, 0, ky_, wrap, False)
 
     @ti.func
     def _scan_blocks(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
@@ -302,15 +315,7 @@ class CellGrid:
             yw, ky_ = self._wrap_cell(yy, self.ny)
             by = yw // BLOCK
             ylast = ti.min(ti.min(by * BLOCK + BLOCK, self.ny) - 1, yw + yend - yy)
-            xx = cx - kx
-            xend = cx + kx
-            while xx <= xend:
-                xw, kx_ = self._wrap_cell(xx, self.nx)
-                last = ti.min(self.nx - 1, xw + xend - xx)
-                img = self.box * (ti.Vector([kx_, ky_]) + wrap)
-                self._scan_range(i, scale, task, ret, self.start[self.block_base(xw // BLOCK, by)],
-                                 self.start[self.block_base(last // BLOCK + 1, by)], img)
-                xx += last - xw + 1
+            self._scan_x(i, scale, task, ret, cx, kx, yw, by, ky_, wrap, True)
             yy += ylast - yw + 1
 
     @ti.func
