@@ -19,6 +19,36 @@ class Runtime:
 _current: Runtime | None = None
 
 
+def _memoise_source_positions() -> None:
+    """Taichi formats, for every node of every kernel it turns from Python into its IR, the
+    node's source line with a caret line under it (for error messages), with textwrap: about
+    3 s per process for this code's kernels, paid again after every ``ti.reset``, whether the
+    compiled kernel then loads from the offline cache or not. The text depends only on where
+    the node is, so it is kept per position. Nothing else changes; skipped if the Taichi
+    version lacks the method."""
+    try:
+        from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext as Ctx
+    except ImportError:
+        return
+    plain = getattr(Ctx, "get_pos_info", None)
+    if plain is None or getattr(plain, "memoised", False):
+        return
+    memo: dict[tuple, str] = {}
+
+    def get_pos_info(self, node) -> str:
+        body = getattr(node, "body", None)
+        key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__,
+               type(node).__name__, node.lineno, node.col_offset, node.end_lineno,
+               node.end_col_offset, body[0].lineno if isinstance(body, list) and body else 0)
+        text = memo.get(key)
+        if text is None:
+            text = memo[key] = plain(self, node)
+        return text
+
+    get_pos_info.memoised = True
+    Ctx.get_pos_info = get_pos_info
+
+
 def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime:
     """Initialise Taichi once per process.
 
@@ -44,6 +74,7 @@ def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime
         # ti.gpu probes every GPU backend and can crash where none is installed; CUDA is the
         # GPU backend this code is written and tested for.
         arch = "cuda" if ctypes.util.find_library("cuda") else "cpu"
+    _memoise_source_positions()
     ti_arch = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
     ti.init(
         arch=ti_arch,

@@ -22,3 +22,26 @@ def test_runtime_rejects_bad_values():
         runtime.init("tpu")
     with pytest.raises(ValueError, match="fp"):
         runtime.init("cpu", 16)
+
+
+def test_kernel_errors_still_point_at_the_line_with_memoised_positions():
+    """runtime keeps Taichi's per-node source text per position: an error in a kernel still
+    names its file and line with the caret under the failing name, twice the same."""
+    import pytest
+    import taichi as ti
+    from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext
+    from taichi.lang.exception import TaichiCompilationError
+
+    assert getattr(ASTTransformerContext.get_pos_info, "memoised", False)
+    messages = []
+    for _ in range(2):
+        @ti.kernel
+        def broken() -> ti.i32:
+            return undefined_name + 1  # noqa: F821
+
+        with pytest.raises(TaichiCompilationError) as e:
+            broken()
+        messages.append(str(e.value))
+    assert messages[0] == messages[1]
+    assert "test_runtime.py" in messages[0] and "undefined_name + 1" in messages[0]
+    assert "^" * len("undefined_name") in messages[0]
