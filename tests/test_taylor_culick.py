@@ -11,8 +11,9 @@ from taichi_drops.validation import taylor_culick
 def test_rim_speed_within_10_percent_at_8_particles_across():
     # the acceptance (8 and 16 across, full size from `taichi-drops validate
     # taylor-culick`: 0.954 and 0.960 v_TC), on a shorter sheet (16 H, to 5 tau, fitted over
-    # [2.5, 5]): 0.935 v_TC, 9,856 particles, 81 s on two threads
-    m = taylor_culick.measure(8, length=16.0, t_end=5.0, t_fit=2.5)
+    # [2.5, 5]) with 2 H of gas above and below instead of 3: 0.926 v_TC with 6,400 particles
+    # (0.933 with 3 H, 9,856 particles; 160 s against 198 s, one thread, beside other runs)
+    m = taylor_culick.measure(8, length=16.0, t_end=5.0, t_fit=2.5, gas=2.0)
     assert m["t_rupture"] is None, m["t_rupture"]
     assert abs(m["ratio"] - 1.0) < 0.10, m["ratio"]
 
