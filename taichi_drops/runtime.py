@@ -18,21 +18,37 @@ class Runtime:
 
 _current: Runtime | None = None
 
+# Taichi's compiled-kernel cache holds 100 MiB by default and, once over it, deletes the least
+# recently used quarter of its files at every reset or exit. Every distinct configuration shape
+# (resolution, terms, ASR on or off) is its own set of kernels: the test suite alone fills
+# about 110 MiB from an empty cache, so at 100 MiB it deleted kernels it then compiled again.
+CACHE_BYTES = 512 * 1024 * 1024
 
-def _memoise_source_positions() -> None:
-    """Taichi formats, for every node of every kernel it turns from Python into its IR, the
-    node's source line with a caret line under it (for error messages), with textwrap: about
-    3 s per process for this code's kernels, paid again after every ``ti.reset``, whether the
-    compiled kernel then loads from the offline cache or not. The text depends only on where
-    the node is, so it is kept per position. Nothing else changes; skipped if the Taichi
-    version lacks the method."""
+
+def _memoise_kernel_sources() -> None:
+    """Taichi turns every kernel, and every ``ti.func`` at every call, from Python source into
+    its IR when it first runs it, and again after every ``ti.reset``, whether the compiled code
+    then loads from the offline cache or not. Two parts of that work depend only on the code
+    and are kept here, so each is done once per process:
+
+    - the source lines of each function (``inspect.getsourcelines`` tokenises the file each
+      time): about 1 s per process for this code's kernels;
+    - the text Taichi formats for every node (its source line with a caret line under it, for
+      error messages, with textwrap): about 3 s per process.
+
+    Nothing else changes (error messages stay the same). Skipped if the Taichi version lacks
+    these names."""
     try:
+        from taichi.lang import kernel_impl
         from taichi.lang.ast.ast_transformer_utils import ASTTransformerContext as Ctx
     except ImportError:
         return
     plain = getattr(Ctx, "get_pos_info", None)
     if plain is None or getattr(plain, "memoised", False):
         return
+    if all(hasattr(kernel_impl, name) for name in ("getsourcelines", "getsourcefile")):
+        for name in ("getsourcelines", "getsourcefile"):
+            setattr(kernel_impl, name, _per_code(getattr(kernel_impl, name)))
     memo: dict[tuple, str] = {}
 
     def get_pos_info(self, node) -> str:
@@ -47,6 +63,23 @@ def _memoise_source_positions() -> None:
 
     get_pos_info.memoised = True
     Ctx.get_pos_info = get_pos_info
+
+
+def _per_code(lookup):
+    """``lookup(func)`` kept per code object (closures made anew share theirs); a copy of a
+    list is returned, so that no caller changes the kept one."""
+    memo: dict = {}
+
+    def kept(obj):
+        code = getattr(obj, "__code__", None)
+        if code is None:
+            return lookup(obj)
+        if code not in memo:
+            memo[code] = lookup(obj)
+        got = memo[code]
+        return (list(got[0]), got[1]) if isinstance(got, tuple) else got
+
+    return kept
 
 
 def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime:
@@ -74,13 +107,14 @@ def init(arch: str = "cpu", fp: int = 64, threads: int | None = None) -> Runtime
         # ti.gpu probes every GPU backend and can crash where none is installed; CUDA is the
         # GPU backend this code is written and tested for.
         arch = "cuda" if ctypes.util.find_library("cuda") else "cpu"
-    _memoise_source_positions()
+    _memoise_kernel_sources()
     ti_arch = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
     ti.init(
         arch=ti_arch,
         default_fp=ti.f64 if fp == 64 else ti.f32,
         cpu_max_num_threads=threads,
         offline_cache=True,
+        offline_cache_max_size_of_files=CACHE_BYTES,
         log_level=ti.WARN,
     )
     name = str(ti.lang.impl.current_cfg().arch).split(".")[-1]

@@ -45,3 +45,13 @@ def test_kernel_errors_still_point_at_the_line_with_memoised_positions():
     assert messages[0] == messages[1]
     assert "test_runtime.py" in messages[0] and "undefined_name + 1" in messages[0]
     assert "^" * len("undefined_name") in messages[0]
+
+
+def test_the_kernel_cache_holds_every_configuration_of_the_suite():
+    import taichi as ti
+
+    from taichi_drops import runtime
+
+    runtime.current()
+    assert ti.lang.impl.current_cfg().offline_cache_max_size_of_files == runtime.CACHE_BYTES
+    assert runtime.CACHE_BYTES >= 4 * 100 * 1024 * 1024  # the suite fills about 110 MiB
