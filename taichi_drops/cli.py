@@ -197,6 +197,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="asr: run the ASR case from t = 0 to T D/U (T = 1: approach, impact "
                    "at t = gap, spreading) instead of --steps outer steps; the uniform case is "
                    "still timed over --steps and scaled per unit time")
+    b.add_argument("--uniform-to-end", action="store_true",
+                   help="asr with --sim-time: time the uniform case to T as well, like for like "
+                   "across the impact (slow: about 2,500 s per D/U on 2 cores)")
     b.add_argument("--reference", default=None,
                    help="path of the reference probe script (../shared/bench/ti_probe.py)")
     b.add_argument("--pysph", default=None, metavar="PYTHON",

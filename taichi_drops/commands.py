@@ -534,13 +534,19 @@ def _bench_asr(args: argparse.Namespace) -> int:
         raise ConfigError(f"steps: must be >= 2 for --case asr, got {steps}")
     if args.sim_time is not None and not 0.0 < args.sim_time <= 20.0:
         raise ConfigError(f"sim-time: must be in (0, 20] D/U, got {args.sim_time:g}")
+    to_end = bool(getattr(args, "uniform_to_end", False))
+    if to_end and args.sim_time is None:
+        raise ConfigError("uniform-to-end: needs --sim-time (the simulated time of both runs)")
     over = _overrides(args)
     over.pop("asr", None)
     if over:
         config_mod.make(**over)
     rt = _init(args)
     on = two_drop_box(True, None if args.sim_time else steps, sim_time=args.sim_time, **over)
-    off = two_drop_box(False, steps, **over)
+    if to_end:
+        off = two_drop_box(False, sim_time=args.sim_time, **over)
+    else:
+        off = two_drop_box(False, steps, **over)
     print(f"{'ASR':>4} {'particles':>16} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
           f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
     for row in (on, off):
@@ -556,7 +562,16 @@ def _bench_asr(args: argparse.Namespace) -> int:
     print(f"speed-up (wall time per unit simulated time, off / on): {speedup:.1f}x; "
           f"particles {off['n']} / {on['n']} = {off['n'] / on['n']:.1f}x")
     extra = {}
-    if args.sim_time:
+    if to_end:
+        # both over the same simulated time: the speed-up above is like for like; the two
+        # runs' step counts say how alike their steps were
+        per_step = (off["wall_s"] / off["outer_steps"]) / (on["wall_s"] / on["outer_steps"])
+        print(f"both to t = {args.sim_time:g}: outer steps on {on['outer_steps']}, off "
+              f"{off['outer_steps']} (ratio {off['outer_steps'] / on['outer_steps']:.3f}); "
+              f"speed-up per outer step: {per_step:.1f}x")
+        extra = dict(uniform_to_end=True, speedup_per_outer_step=per_step,
+                     steps_ratio=off["outer_steps"] / on["outer_steps"])
+    elif args.sim_time:
         # the uniform run is timed before the impact, where its steps are longer than over a
         # window with the impact in it; both runs take their steps from the same limits (the
         # finest h, the largest speed and force), so over the same first steps their step

@@ -21,7 +21,8 @@ _current: Runtime | None = None
 # Taichi's compiled-kernel cache holds 100 MiB by default and, once over it, deletes the least
 # recently used quarter of its files at every reset or exit. Every distinct configuration shape
 # (resolution, terms, ASR on or off) is its own set of kernels: the test suite alone fills
-# about 110 MiB from an empty cache, so at 100 MiB it deleted kernels it then compiled again.
+# 214 MiB from an empty cache, so at 100 MiB it deleted kernels it then compiled again (a clean
+# clone's full suite: 1,427 s before, 1,054 s with this and the kept sources below).
 CACHE_BYTES = 512 * 1024 * 1024
 
 

@@ -131,3 +131,19 @@ def test_asr_bench_times_a_collision_with_its_events(tmp_path, capsys):
     assert off["outer_steps"] == 3 and off["asr_events"]["calls"] == 0
     assert res["window"]["outer_steps"] == 3 and res["speedup_per_outer_step"] > 0
     assert res["dt_ratio_window"] == pytest.approx(1.0, abs=0.1)
+    # --uniform-to-end: the uniform case over the same simulated time, like for like
+    assert cli.main(["bench", "--case", "asr", "--sim-time", "0.35", "--uniform-to-end",
+                     "--set", "numerics.resolution=12", "--set", "case.box=5,3",
+                     "--set", "case.gap=0.25", "--json", str(out)]) == 0
+    res = json.loads(out.read_text())
+    assert res["uniform_to_end"] and res["off"]["t_end"] == pytest.approx(0.35)
+    assert res["steps_ratio"] == pytest.approx(1.0, abs=0.15), res["steps_ratio"]
+    assert res["speedup"] > 0 and "window" not in res
+
+
+def test_asr_bench_uniform_to_end_needs_a_simulated_time(capsys):
+    from taichi_drops import cli
+
+    assert cli.main(["bench", "--case", "asr", "--uniform-to-end"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "uniform-to-end" in err[0] and "--sim-time" in err[0], err

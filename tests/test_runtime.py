@@ -54,4 +54,4 @@ def test_the_kernel_cache_holds_every_configuration_of_the_suite():
 
     runtime.current()
     assert ti.lang.impl.current_cfg().offline_cache_max_size_of_files == runtime.CACHE_BYTES
-    assert runtime.CACHE_BYTES >= 4 * 100 * 1024 * 1024  # the suite fills about 110 MiB
+    assert runtime.CACHE_BYTES >= 2 * 214 * 1024 * 1024  # the suite fills 214 MiB

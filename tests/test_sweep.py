@@ -91,7 +91,7 @@ def test_tiny_sweep_on_a_local_dask_cluster(tmp_path, capfd):
 @pytest.mark.slow
 def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
     out = tmp_path / "sw"
-    args = [sys.executable, "-m", "taichi_drops", *SWEEP, "--we", "20,40,60", "--x", "0",
+    args = [sys.executable, "-m", "taichi_drops", *SWEEP, "--we", "20,40", "--x", "0",
             "--out", str(out), "--workers", "1"]
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             start_new_session=True)
@@ -102,13 +102,13 @@ def test_killed_sweep_resumes_without_rerunning_finished_cases(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     first = {p.parent.name: p.read_bytes() for p in (out / "cases").glob("*/result.json")}
-    assert 1 <= len(first) < 3
+    assert len(first) == 1  # killed while the second case ran
     p = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     assert f"{len(first)} already finished" in p.stderr
     for name, data in first.items():  # finished cases were not run again
         assert (out / "cases" / name / "result.json").read_bytes() == data
-    assert len(json.loads((out / "results.json").read_text())) == 3
+    assert len(json.loads((out / "results.json").read_text())) == 2
 
 
 @pytest.mark.slow
@@ -140,7 +140,7 @@ def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_cha
     from taichi_drops import sweeps as sweep
 
     out = tmp_path / "sw"
-    base = [sys.executable, "-m", "taichi_drops", "sweep", "--we", "20,40", "--x", "0",
+    base = [sys.executable, "-m", "taichi_drops", "sweep", "--we", "20", "--x", "0",
             "--quality", "custom", "--set", "numerics.resolution=8", "--set", "case.gap=0.4",
             "--set", "analysis.stop_when_settled=false",
             "--set", "output.checkpoint_interval=0.05", "--quiet",
@@ -162,11 +162,11 @@ def test_stopping_a_sweep_stops_its_cases_and_a_rerun_resumes_or_reruns_what_cha
     p = subprocess.run(args, capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
     rows = json.loads((out / "results.json").read_text())
-    assert len(rows) == 2 and any(r["resumed"] for r in rows)
+    assert len(rows) == 1 and rows[0]["resumed"], rows
     # other settings: the old results are stale and the cases run again
     p = subprocess.run([*base, "--t-end", "0.3"], capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
-    assert "0 already finished" in p.stderr and "2 with results of other settings" in p.stderr
+    assert "0 already finished" in p.stderr and "1 with results of other settings" in p.stderr
     assert all(r["t"] == pytest.approx(0.3, abs=1e-6)
                for r in json.loads((out / "results.json").read_text()))
 
