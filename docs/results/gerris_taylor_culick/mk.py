@@ -1,9 +1,13 @@
 """Gerris 2D Taylor-Culick sheet at the SPH test's parameters (quarter domain, symmetry planes
 x = 0, y = 0): H = 0.1, half-length 12 H, rho_L 1, rho_G 1.2/998, mu_L = 1/1480.33,
-mu_G = 0.018 mu_L, sigma = 1/30. Domain [0, 1.6] x [0, 0.4]: 4 boxes of 0.4. Usage: mk.py N TEND_TAU"""
-import math, sys
-N = int(sys.argv[1]); tend_tau = float(sys.argv[2])
-level = int(round(math.log2(4 * N)))
+mu_G = 0.018 mu_L, sigma = 1/30. Domain [0, 1.6] x [0, 0.4]: 4 boxes of 0.4.
+Usage: mk.py N TEND_TAU > case.gfs"""
+import math
+import sys
+
+N = int(sys.argv[1])
+tend_tau = float(sys.argv[2])
+level = round(math.log2(4 * N))
 assert 2 ** level == 4 * N
 tau = math.sqrt(0.1 ** 3 * 30)
 print(f"""# Taylor-Culick sheet, {N} cells across H = 0.1 (level {level} in boxes of 0.4)
