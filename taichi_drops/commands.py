@@ -524,9 +524,10 @@ def bench(args: argparse.Namespace) -> int:
 
 def _bench_asr(args: argparse.Namespace) -> int:
     """ASR on over a real collision (to --sim-time, impact included) against uniform timed over
-    --steps outer steps and scaled per unit simulated time (the uniform run's cost per step
-    hardly changes before the impact, but its steps are longer there); with --sim-time also the
-    speed-up per outer step and the step sizes of both over the same first steps."""
+    --steps outer steps and scaled per unit simulated time (its cost per unit time is the same
+    before and across the impact), or with --uniform-to-end over the same simulated time; with
+    --sim-time alone also the wall per outer step and the step sizes of both over the same
+    first steps."""
     from .bench import two_drop_box
 
     steps = 20 if args.steps is None else args.steps
@@ -534,7 +535,7 @@ def _bench_asr(args: argparse.Namespace) -> int:
         raise ConfigError(f"steps: must be >= 2 for --case asr, got {steps}")
     if args.sim_time is not None and not 0.0 < args.sim_time <= 20.0:
         raise ConfigError(f"sim-time: must be in (0, 20] D/U, got {args.sim_time:g}")
-    to_end = bool(getattr(args, "uniform_to_end", False))
+    to_end = args.uniform_to_end
     if to_end and args.sim_time is None:
         raise ConfigError("uniform-to-end: needs --sim-time (the simulated time of both runs)")
     over = _overrides(args)
@@ -543,10 +544,8 @@ def _bench_asr(args: argparse.Namespace) -> int:
         config_mod.make(**over)
     rt = _init(args)
     on = two_drop_box(True, None if args.sim_time else steps, sim_time=args.sim_time, **over)
-    if to_end:
-        off = two_drop_box(False, sim_time=args.sim_time, **over)
-    else:
-        off = two_drop_box(False, steps, **over)
+    off = two_drop_box(False, None if to_end else steps, sim_time=args.sim_time if to_end else None,
+                       **over)
     print(f"{'ASR':>4} {'particles':>16} {'outer steps':>12} {'sim. time':>10} {'wall s':>8} "
           f"{'wall s per D/U':>15} {'ASR share':>10} {'particle-steps/s':>17}")
     for row in (on, off):
@@ -565,17 +564,17 @@ def _bench_asr(args: argparse.Namespace) -> int:
     if to_end:
         # both over the same simulated time: the speed-up above is like for like; the two
         # runs' step counts say how alike their steps were
-        per_step = (off["wall_s"] / off["outer_steps"]) / (on["wall_s"] / on["outer_steps"])
+        ratio = off["outer_steps"] / on["outer_steps"]
         print(f"both to t = {args.sim_time:g}: outer steps on {on['outer_steps']}, off "
-              f"{off['outer_steps']} (ratio {off['outer_steps'] / on['outer_steps']:.3f}); "
-              f"speed-up per outer step: {per_step:.1f}x")
-        extra = dict(uniform_to_end=True, speedup_per_outer_step=per_step,
-                     steps_ratio=off["outer_steps"] / on["outer_steps"])
+              f"{off['outer_steps']} (ratio {ratio:.3f})")
+        extra = dict(uniform_to_end=True, steps_ratio=ratio)
     elif args.sim_time:
         # the uniform run is timed before the impact, where its steps are longer than over a
         # window with the impact in it; both runs take their steps from the same limits (the
         # finest h, the largest speed and force), so over the same first steps their step
-        # sizes must agree, and then the wall time per outer step is the like-for-like ratio
+        # sizes must agree. The ratio per outer step is not a speed-up: an outer step before
+        # the impact holds about twice the acoustic steps of one across it (measured with
+        # --uniform-to-end: the uniform wall per D/U is the same over both windows)
         window = two_drop_box(True, steps, **over)
         per_step = (off["wall_s"] / off["outer_steps"]) / (on["wall_s"] / on["outer_steps"])
         dt_ratio = window["simulated_time"] / off["simulated_time"]
