@@ -17,6 +17,20 @@ sigma = 1/30 (We 30), Re from Oh = 3.7e-3 as in the collisions (mu_L = 6.8e-4; O
 mu_L / sqrt(rho_L sigma H) = 0.012), so N particles across is a resolution of 10 N per D:
 N = 2 is the draft collisions' 20/D.
 
+The rim's pull: by momentum, one end's liquid gains x-momentum at 2 sigma per unit width
+(rho H v^2 = 2 sigma: the Culick balance), whatever the viscosity. ``pull_ratio`` is the slope
+of one end's liquid momentum (half the difference of the two halves' sums m u_x) over the same
+window, against 2 sigma: it separates a weak surface-tension pull (pull_ratio under 1, the speed
+about its square root) from a drag on the rim (pull_ratio near 1 with a slow rim). Measured at
+8 across on the 16 H sheet (2026-12-18): the momentum rate 0.84 of 2 sigma from 1 to 2 tau,
+then 0.88 / 0.91 / 0.84 / 0.93 / 0.99 per half tau to 4.5 tau, and over [0.5, 2.5] tau 0.860
+against 0.869 for the time average of the CSF and viscous forces summed over the same half: so
+the SPH rim lags by the CSF's pull, not by a drag. On that sheet the two ends meet through the
+sheet from about 4 tau: the capillary waves ahead of the rims reach the centre (its pressure
+-0.4 sigma/H at 4 tau, +0.7 at 4.5, +1.4 at 5, under 0.1 before) and the momentum falls, so the
+pull is fitted only over the samples before the centre's liquid pressure first leaves
++-0.2 sigma/H (``t_meet``).
+
 Rupture: the first sample at which the liquid holds two or more fragments of 5 or more
 particles of the base resolution (the sheet pinched or tore); the speed is then fitted only up
 to that time and the row fails.
@@ -77,13 +91,19 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     rows_across = len(np.unique(np.round(s0["x"][liq, 1] / dx, 6)))
     assert rows_across == across, (rows_across, across)
     centre = 0.5 * np.asarray(box)
-    ts, half, rim_x, t_rupture = [], [], [], None
+    ts, half, rim_x, mom, t_rupture, t_meet = [], [], [], [], None, None
     for t in np.arange(0.0, t_end + 1e-9, sample):
         if t > 0:
             sim.run(t * tau)
         frags = sim.fragments()  # sets every record's fragment label
-        s = sim.snapshot(("x", "phase", "label", "m", "rho0"))
+        s = sim.snapshot(("x", "u", "p", "phase", "label", "m", "rho0"))
         liq = s["phase"] == LIQUID
+        right = s["x"][:, 0] > centre[0]
+        mu = s["m"] * s["u"][:, 0]
+        mom.append(0.5 * (mu[liq & ~right].sum() - mu[liq & right].sum()))  # one end, inward
+        mid = liq & (np.abs(s["x"][:, 0] - centre[0]) < H)
+        if t_meet is None and mid.any() and abs(s["p"][mid].mean()) > 0.2 * sigma / H:
+            t_meet = t
         labels, counts = np.unique(s["label"][liq], return_counts=True)
         body = liq & (s["label"] == labels[np.argmax(counts)])  # the largest body
         xs = s["x"][body, 0]
@@ -107,9 +127,14 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     if fit.sum() >= 3:
         tip = -np.polyfit(ts_[fit], half_[fit], 1)[0] * H / tau  # H per tau -> U
         speed = -np.polyfit(ts_[fit], np.array(rim_x)[fit], 1)[0] * H / tau
+    pfit = (ts_ >= t_fit) & (ts_ < (t_end + 1.0 if t_meet is None else t_meet) - 1e-9)
+    pull = float("nan")
+    if pfit.sum() >= 3:
+        pull = np.polyfit(ts_[pfit] * tau, np.array(mom)[pfit], 1)[0] / (2.0 * sigma)
     v_tc = math.sqrt(2.0 * sigma / H)
     return dict(speed=speed, v_tc=v_tc, ratio=speed / v_tc, tip_speed=tip,
-                tip_ratio=tip / v_tc, t_rupture=t_rupture, tau=tau, resolution=resolution,
+                tip_ratio=tip / v_tc, pull_ratio=pull, t_meet=t_meet,
+                t_rupture=t_rupture, tau=tau, resolution=resolution,
                 n=sim.n, rim_position_h=rim_x,
                 times_tau=ts_.tolist(), half_length_h=half_.tolist(), wall=sim.wall,
                 particle_steps_per_s=sim.particle_steps_per_s)
@@ -127,6 +152,7 @@ def run(across: int | None = None, t_end: float | None = None, **overrides) -> l
         tol = 0.10 if n >= 8 else math.inf
         note = f"ruptured at t = {m['t_rupture']:.2f} tau" if m["t_rupture"] is not None \
             else "no rupture"
+        note += f"; rim momentum rate {m['pull_ratio']:.3f} of 2 sigma"
         r = Result("taylor-culick", f"rim speed, {n} particles across"
                    + ("" if n >= 8 else " (reported)"), m["speed"], m["v_tc"], tol, note=note,
                    extra=m)
