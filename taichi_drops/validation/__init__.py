@@ -88,6 +88,8 @@ CASES: dict[str, Case] = {
     "collision": Case("collision", "run", "We 30 head-on: stability, debris, conservation"),
     "taylor-culick": Case("taylor_culick", "run", "retracting sheet: rim speed against "
                           "Taylor-Culick", ("across", "t_end")),
+    "csf-pull": Case("csf_pull", "run", "CSF pull on half a drop or sheet at rest: 2 sigma",
+                     ()),
     "asr-conservation": Case("asr_checks", "conservation", "ASR: mass and momentum across "
                              "splits and merges"),
     "asr-bands": Case("asr_checks", "bands", "ASR: the band spacings of eq. 19"),
