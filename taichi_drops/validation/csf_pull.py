@@ -13,7 +13,10 @@ rest with its phase's reference density; the outer forces are computed once (no 
 ``circle`` of radius R spacings (the line through its centre), ``stadium`` (a sheet 2R thick
 with semicircular ends, the line across its middle), ``rim`` (a sheet 8 spacings thick ending
 in a circular bulb of radius R). Measured at the defaults (2026-12-18): circle R = 4 / 8 / 16:
-0.975 / 0.948 / 0.961; stadium R = 4 / 8: 0.919 / 0.944; rim R = 6: 0.926. Of the deficit,
+0.975 / 0.948 / 0.961; stadium R = 4 / 8: 0.919 / 0.944; rim R = 6: 0.926; and the sheets
+of the draft collisions' necks, stadium R = 1 / 2 (2 and 4 spacings thick): 0.50 / 0.75 (in a
+film two spacings thick each face's colour gradient integrates to 0.77 per unit length, not
+0.974: the two faces' gradients cancel in part). Of the deficit,
 2.6 % is the colour gradient's own integral across a flat lattice interface (0.974 per unit
 length at h = 1.3 spacings); the rest is the curvature mapping's: without it the stadium's
 pull is 0.984 (R = 4), the circle's 1.054 / 0.983 (R = 4 / 8).
@@ -87,13 +90,16 @@ def measure(shapes: list[tuple[str, float]], resolution: int = 80, sigma: float 
 
 
 def run(**overrides) -> list[Result]:
-    """Circles of 4, 8 and 16 spacings, stadiums of 4 and 8: within 10 % of 2 sigma (the
-    Taylor-Culick check's band), 2 % the goal."""
+    """Circles of 4, 8 and 16 spacings, stadiums of 4 and 8, a bulb of 6: within 10 % of
+    2 sigma (the Taylor-Culick check's band), 2 % the goal. The stadiums 2 and 4 spacings thick
+    (the draft collisions' necks and sheets) are reported: 0.50 and 0.75 of 2 sigma."""
     shapes = [("circle", 4), ("circle", 8), ("circle", 16), ("stadium", 4), ("stadium", 8),
-              ("rim", 6)]
+              ("rim", 6), ("stadium", 1), ("stadium", 2)]
     rows = []
     for m in measure(shapes, **overrides):
+        thin = m["shape"] == "stadium" and m["radius_spacings"] < 4
         rows.append(Result("csf-pull", f"CSF pull / 2 sigma, {m['shape']} R = "
-                           f"{m['radius_spacings']:g} spacings", m["pull_ratio"], 1.0, 0.10,
-                           goal=0.02, extra=m))
+                           f"{m['radius_spacings']:g} spacings" + (" (reported)" if thin else ""),
+                           m["pull_ratio"], 1.0, math.inf if thin else 0.10, goal=0.02,
+                           extra=m))
     return rows
