@@ -579,9 +579,10 @@ def _bench_asr(args: argparse.Namespace) -> int:
         per_step = (off["wall_s"] / off["outer_steps"]) / (on["wall_s"] / on["outer_steps"])
         dt_ratio = window["simulated_time"] / off["simulated_time"]
         print(f"the first {steps} outer steps: ASR on {window['simulated_time']:.4g} D/U, off "
-              f"{off['simulated_time']:.4g} D/U (ratio {dt_ratio:.3f}); speed-up per outer "
-              f"step (off / on over the collision): {per_step:.1f}x")
-        extra = dict(window=window, dt_ratio_window=dt_ratio, speedup_per_outer_step=per_step)
+              f"{off['simulated_time']:.4g} D/U (ratio {dt_ratio:.3f}); wall per outer step, "
+              f"off / on: {per_step:.1f} (not a speed-up: outer steps across the impact hold "
+              f"about half the acoustic steps of those before it; use --uniform-to-end)")
+        extra = dict(window=window, dt_ratio_window=dt_ratio, wall_per_outer_step_ratio=per_step)
     if args.json:
         _write_json(Path(args.json), dict(arch=rt.arch, fp=rt.fp, threads=rt.threads, on=on,
                                           off=off, speedup=speedup, **extra))

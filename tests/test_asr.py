@@ -122,14 +122,14 @@ def test_asr_bench_times_a_collision_with_its_events(tmp_path, capsys):
     assert cli.main(["bench", "--case", "asr", "--sim-time", "0.35", "--steps", "3",
                      "--set", "numerics.resolution=12", "--set", "case.box=5,3",
                      "--set", "case.gap=0.25", "--json", str(out)]) == 0
-    assert "speed-up per outer step" in capsys.readouterr().out
+    assert "wall per outer step, off / on" in capsys.readouterr().out  # no speed-up claimed
     res = json.loads(out.read_text())
     on, off = res["on"], res["off"]
     assert on["t_end"] == pytest.approx(0.35) and on["simulated_time"] > 0.3
     assert on["asr_events"]["calls"] > 0 and set(on["asr_events"]) >= {"split", "merge"}
     assert 0.0 < on["asr_share"] < 1.0 and on["wall_per_unit_time"] > 0
     assert off["outer_steps"] == 3 and off["asr_events"]["calls"] == 0
-    assert res["window"]["outer_steps"] == 3 and res["speedup_per_outer_step"] > 0
+    assert res["window"]["outer_steps"] == 3 and res["wall_per_outer_step_ratio"] > 0
     assert res["dt_ratio_window"] == pytest.approx(1.0, abs=0.1)
     # --uniform-to-end: the uniform case over the same simulated time, like for like
     assert cli.main(["bench", "--case", "asr", "--sim-time", "0.35", "--uniform-to-end",
