@@ -16,11 +16,9 @@ def test_rim_speed_within_10_percent_at_8_particles_across():
     m = taylor_culick.measure(8, length=16.0, t_end=5.0, t_fit=2.5, gas=2.0)
     assert m["t_rupture"] is None, m["t_rupture"]
     assert abs(m["ratio"] - 1.0) < 0.10, m["ratio"]
-    # the CSF's pull on one end, by its momentum (plus the pressure impulse across the centre),
-    # over [2.5, 4.5) tau (the rims meet at the centre from 4.5 tau): 0.946 of 2 sigma. The
-    # speed is lower (0.926, not sqrt 0.946 = 0.973) because the rim's momentum holds the
-    # whole history of the pull, which is weaker while the rim is young (0.86-0.87 of 2 sigma
-    # over [0.5, 2.5] tau)
+    # the CSF's pull on one end (the outer force summed over it, averaged from 0.5 tau until
+    # the rims meet at the centre, 4.5 tau): 0.929 of 2 sigma; 0.869 over [0.5, 2.5] tau while
+    # the rim is young, where a scratch momentum balance gives 0.860
     assert m["t_meet"] is not None and m["t_meet"] > 3.5, m["t_meet"]
     assert abs(m["pull_ratio"] - 1.0) < 0.10, m["pull_ratio"]
 

@@ -18,19 +18,18 @@ mu_L / sqrt(rho_L sigma H) = 0.012), so N particles across is a resolution of 10
 N = 2 is the draft collisions' 20/D.
 
 The rim's pull: by momentum, one end's liquid gains x-momentum at 2 sigma per unit width
-(rho H v^2 = 2 sigma: the Culick balance), whatever the viscosity. ``pull_ratio`` is the rate of
-one end's liquid momentum (half the difference of the two halves' sums m u_x) plus the impulse
-of the pressure across the sheet at the centre (the mean liquid pressure within one spacing of
-the centre times the sheet's thickness there: the capillary waves ahead of the rims reach the
-centre long before the rims do, about 0.08 sigma/H at 3-3.5 tau on a 16 H sheet, 4 % of the
-pull), fitted over the speed's window, against 2 sigma. It stops at ``t_meet``, the first
-sample at which the liquid at the centre is thicker than 1.5 H (the rims have met). Since
-rho H v^2 = 2 sigma, the speed is about the square root of the pull averaged since the start
-(the rim's momentum holds its whole history): the pull separates a weak surface-tension force
-(pull_ratio under 1) from a drag on the rim (pull_ratio near 1 with a slow rim). Measured
-with a scratch balance at 8 across on the 16 H sheet (2026-12-18): over [0.5, 2.5] tau the
-momentum rate is 0.860 of 2 sigma against 0.869 for the time average of the
-CSF and viscous forces summed over the same half, so the SPH rim lags by the CSF's pull.
+(rho H v^2 = 2 sigma: the Culick balance), whatever the viscosity; in the model that force is
+the CSF's (and the viscous force's, whose sum over one end is its small flux across the
+centre). ``pull_ratio`` is the outer force summed over one end (half the difference of the two
+halves' sums of m f_x), averaged over the samples from 0.5 tau (the square end has rounded) to
+``t_meet`` (the first sample at which the liquid at the sheet's centre is thicker than 1.5 H:
+the rims have met), against 2 sigma. The rim's speed goes about as the square root of the pull
+averaged since the start (the rim's momentum holds its whole history). Cross-checked with a
+scratch momentum balance at 8 across on the 16 H sheet (2026-12-18): over [0.5, 2.5] tau one
+end's momentum grows at 0.860 of 2 sigma and the force averages 0.869 (sampled every 0.05
+tau), so the SPH rim lags by the pull, not by a drag (from the gas, the shift or the
+dissipation). From 2.5 tau the capillary waves ahead of the rims carry a pressure across the
+centre (0.07-0.08 sigma/H at 3-3.5 tau) and the momentum alone no longer measures the pull.
 
 Rupture: the first sample at which the liquid holds two or more fragments of 5 or more
 particles of the base resolution (the sheet pinched or tore); the speed is then fitted only up
@@ -92,20 +91,18 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     rows_across = len(np.unique(np.round(s0["x"][liq, 1] / dx, 6)))
     assert rows_across == across, (rows_across, across)
     centre = 0.5 * np.asarray(box)
-    ts, half, rim_x, mom, cut, t_rupture, t_meet = [], [], [], [], [], None, None
+    ts, half, rim_x, pull_t, t_rupture, t_meet = [], [], [], [], None, None
     for t in np.arange(0.0, t_end + 1e-9, sample):
         if t > 0:
             sim.run(t * tau)
         frags = sim.fragments()  # sets every record's fragment label
-        s = sim.snapshot(("x", "u", "p", "phase", "label", "m", "rho0"))
+        s = sim.snapshot(("x", "f", "phase", "label", "m", "rho0"))
         liq = s["phase"] == LIQUID
         right = s["x"][:, 0] > centre[0]
-        mu = s["m"] * s["u"][:, 0]
-        mom.append(0.5 * (mu[liq & ~right].sum() - mu[liq & right].sum()))  # one end, inward
+        mf = s["m"] * s["f"][:, 0]
+        pull_t.append(0.5 * (mf[~right].sum() - mf[right].sum()) / (2.0 * sigma))  # one end
         mid = liq & (np.abs(s["x"][:, 0] - centre[0]) < dx)  # two columns
-        across_mid = (s["m"][mid] / s["rho0"][mid]).sum() / (2.0 * dx)
-        cut.append(s["p"][mid].mean() * across_mid if mid.any() else 0.0)
-        if t_meet is None and across_mid > 1.5 * H:
+        if t_meet is None and (s["m"][mid] / s["rho0"][mid]).sum() / (2.0 * dx) > 1.5 * H:
             t_meet = t
         labels, counts = np.unique(s["label"][liq], return_counts=True)
         body = liq & (s["label"] == labels[np.argmax(counts)])  # the largest body
@@ -130,12 +127,8 @@ def measure(across: int = 8, thickness: float = 0.1, sigma: float = 1.0 / 30.0,
     if fit.sum() >= 3:
         tip = -np.polyfit(ts_[fit], half_[fit], 1)[0] * H / tau  # H per tau -> U
         speed = -np.polyfit(ts_[fit], np.array(rim_x)[fit], 1)[0] * H / tau
-    pfit = (ts_ >= t_fit) & (ts_ < (t_end + 1.0 if t_meet is None else t_meet) - 1e-9)
-    pull = float("nan")
-    if pfit.sum() >= 3:  # momentum plus the impulse of the pressure across the centre
-        impulse = np.concatenate([[0.0], np.cumsum(0.5 * (np.array(cut[1:]) + np.array(cut[:-1]))
-                                                   * np.diff(ts_) * tau)])
-        pull = np.polyfit(ts_[pfit] * tau, (np.array(mom) + impulse)[pfit], 1)[0] / (2.0 * sigma)
+    pwin = (ts_ >= 0.5 - 1e-9) & (ts_ < (t_end + 1.0 if t_meet is None else t_meet) - 1e-9)
+    pull = float(np.mean(np.array(pull_t)[pwin])) if pwin.any() else float("nan")
     v_tc = math.sqrt(2.0 * sigma / H)
     return dict(speed=speed, v_tc=v_tc, ratio=speed / v_tc, tip_speed=tip,
                 tip_ratio=tip / v_tc, pull_ratio=pull, t_meet=t_meet,
