@@ -142,6 +142,12 @@ class Config:
                               "2026-12-16)", choices=("all", "same-face"))
     curvature_mapping: bool = _f(True, "map each particle's curvature to the interface: "
                                  "kappa/(1 + kappa d)")
+    csf_curvature: str = _f("particle", "curvature of the CSF force on particle i: particle "
+                            "(kappa_i times the colour-gradient sum, eq. 16) or pair (each "
+                            "cross-phase pair term times (kappa_i + kappa_j)/2, the curvature "
+                            "where the pair's interface element sits; at rest a sheet 2 "
+                            "spacings thick pulls 0.95 of 2 sigma against 0.50)",
+                            choices=("particle", "pair"))
     csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "
                             "particles by m |grad c|) or keep it; zero in the continuum, not in "
                             "the discrete sum where the curvature varies (unequal drops: "

@@ -22,3 +22,14 @@ def test_the_curvature_mapping_costs_pull_where_the_jump_gains():
     off = csf_pull.measure([("stadium", 4), ("circle", 4)], curvature_mapping=False)
     assert off[0]["pull_ratio"] > on[0]["pull_ratio"] + 0.03, (on[0], off[0])
     assert off[1]["kappa_force_weighted_r"] > on[1]["kappa_force_weighted_r"] + 0.03, (on, off)
+
+
+def test_pair_curvature_gives_a_thin_sheet_its_pull_at_rest():
+    # csf_curvature = pair: each pair term with the mean of its two curvatures. At the tip of a
+    # sheet 2 spacings thick the liquid particles' own curvature is short, the gas neighbours'
+    # not: 0.951 of 2 sigma against 0.499; the circle of 8 spacings 0.963 against 0.948
+    default = csf_pull.measure([("stadium", 1), ("circle", 8)])
+    pair = csf_pull.measure([("stadium", 1), ("circle", 8)], csf_curvature="pair")
+    assert default[0]["pull_ratio"] < 0.6, default[0]
+    assert abs(pair[0]["pull_ratio"] - 1.0) < 0.10, pair[0]
+    assert abs(pair[1]["pull_ratio"] - 1.0) < 0.10, pair[1]

@@ -92,6 +92,20 @@ def force_pair(Vi, Vj, ci, cj, rhoi, rhoj, grad, hu_adams: ti.template()):
     return 2.0 * Vi * pair_weight(Vi, Vj, hu_adams) * (cj - ci) / (rhoi + rhoj) * grad
 
 
+@ti.func
+def pair_curvature(kappa_i, kappa_j, j_valid):
+    """Curvature of the interface element of a cross-phase pair: (kappa_i + kappa_j)/2, the
+    interface's between the two (each particle's curvature mapped to the interface), or
+    kappa_i where j has no valid normal. The colour-gradient pair term sits between i and j;
+    with kappa_i alone a liquid particle at the tip of a film thinner than the curvature
+    support carries its own, underestimated curvature on every pair (docs/validation.md, "The
+    CSF's pull")."""
+    out = kappa_i
+    if j_valid:
+        out = 0.5 * (kappa_i + kappa_j)
+    return out
+
+
 def colour_to_distance_table(n: int = 257) -> np.ndarray:
     """t(c): signed distance (in units of h, positive inside the liquid) at which the Shepard-
     smoothed colour of a planar interface equals c, on c = linspace(0, 1, n)."""

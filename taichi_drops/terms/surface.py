@@ -13,12 +13,15 @@ from . import OUTER, Term, register
 class CSF(Term):
     """f_i = sigma kappa_i / V_i * sum_j (density-weighted colour-gradient pair), kappa the
     corrected divergence of the normals, mapped to the interface and smoothed toward interface
-    values; the net force over the interface is removed (``csf_net_force = remove``)."""
+    values; the net force over the interface is removed (``csf_net_force = remove``). With
+    ``csf_curvature = pair`` each pair term carries the mean of its two (mapped, unsmoothed)
+    curvatures instead (:func:`surface_tension.pair_curvature`)."""
 
     option = "surface_tension"
     choices = ("csf",)
     keys = ("surface_tension", "st_weight", "st_support", "curvature_operator",
-            "curvature_faces", "curvature_mapping", "csf_net_force", "curvature_smoothing",
+            "curvature_faces", "curvature_mapping", "csf_curvature", "csf_net_force",
+            "curvature_smoothing",
             "we", "delta")
     fields = ("x", "h", "m", "rho", "phase", "near", "n", "gmag", "dist", "kappa", "aux", "f")
     level = OUTER
@@ -35,6 +38,7 @@ class CSF(Term):
         self.smooth = bool(cfg.curvature_smoothing)
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
+        self.pair_kappa = cfg.csf_curvature == "pair"
         self.corrected = cfg.curvature_operator == "corrected"
         self.faces = cfg.curvature_faces == "same-face"
         self.net_fix = cfg.csf_net_force == "remove"
@@ -139,6 +143,9 @@ class CSF(Term):
             g = surface_tension.force_pair(
                 self.s.vol(i), self.s.vol(j), ti.cast(P[i].phase, float),
                 ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad, self.hu_adams)
+            if ti.static(self.pair_kappa):  # the curvature pass's values, before smoothing
+                g *= surface_tension.pair_curvature(P[i].kappa, P[j].kappa,
+                                                    P[j].n.norm_sqr() > 0.0)
             ret[self.k] += g[0]
             ret[self.k + 1] += g[1]
 
@@ -153,7 +160,10 @@ class CSF(Term):
             if P[i].gmag > 0.0 and ret[self.k + 3] > 0.0:
                 kappa = ret[self.k + 2] / ret[self.k + 3]
         P[i].aux = kappa
-        P[i].f = self.s.inputs[0] * kappa / self.s.vol(i) * ti.Vector([ret[self.k],
+        scale = kappa
+        if ti.static(self.pair_kappa):
+            scale = 1.0  # the pair terms carry their curvature
+        P[i].f = self.s.inputs[0] * scale / self.s.vol(i) * ti.Vector([ret[self.k],
                                                                         ret[self.k + 1]])
 
     @ti.func
