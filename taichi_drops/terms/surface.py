@@ -21,8 +21,7 @@ class CSF(Term):
     choices = ("csf",)
     keys = ("surface_tension", "st_weight", "st_support", "curvature_operator",
             "curvature_faces", "curvature_mapping", "csf_curvature", "csf_net_force",
-            "curvature_smoothing",
-            "we", "delta")
+            "curvature_smoothing", "we", "delta")
     fields = ("x", "h", "m", "rho", "phase", "near", "n", "gmag", "dist", "kappa", "aux", "f")
     level = OUTER
     passes = ("outer",)

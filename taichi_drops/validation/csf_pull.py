@@ -6,7 +6,8 @@ unit tangent from one crossing of the line to the other, 2 sigma for two crossin
 divergence theorem; for the circle the same as its Laplace pressure on the chord, sigma/R x
 2R). So sum_i m_i f_i over the particles beyond the line, against 2 sigma, tests the CSF's
 force as a whole, the part a retracting rim or a stretched neck feels, where the Laplace jump
-tests it against the pressure only (docs/validation.md, "The CSF's pull at rest").
+tests it against the pressure only (docs/validation.md, "The CSF's pull, by momentum and at
+rest").
 
 Shapes are cut from the square lattice of one start (spacing 1/resolution), every particle at
 rest with its phase's reference density; the outer forces are computed once (no step):
@@ -37,18 +38,17 @@ SHAPES = ("circle", "stadium", "rim")
 
 
 def _inside(shape: str, R: float, dx: float, half_length: float):
+    """Membership test of (X, Y) about the box centre: a circle of radius R spacings, or a
+    sheet along x (half-length ``half_length``) ending in circles of radius R, as thick as
+    them (stadium) or 8 spacings thick (rim)."""
     r = R * dx
     if shape == "circle":
         return lambda X, Y: X**2 + Y**2 < r**2
-    if shape == "stadium":
-        L = half_length
-        return lambda X, Y: (((np.abs(Y) < r) & (np.abs(X) < L))
-                             | ((np.abs(X) - L) ** 2 + Y**2 < r**2))
-    if shape == "rim":
-        hh, L = 4 * dx, half_length
-        return lambda X, Y: (((np.abs(Y) < hh) & (np.abs(X) < L))
-                             | ((np.abs(X) - L) ** 2 + Y**2 < r**2))
-    raise config.ConfigError(f"shape: one of {', '.join(SHAPES)}, got {shape!r}")
+    if shape not in SHAPES:
+        raise config.ConfigError(f"shape: one of {', '.join(SHAPES)}, got {shape!r}")
+    hh, L = (r if shape == "stadium" else 4 * dx), half_length
+    return lambda X, Y: (((np.abs(Y) < hh) & (np.abs(X) < L))
+                         | ((np.abs(X) - L) ** 2 + Y**2 < r**2))
 
 
 def measure(shapes: list[tuple[str, float]], resolution: int = 80, sigma: float = 1.0 / 30.0,

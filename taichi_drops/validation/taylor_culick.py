@@ -150,7 +150,7 @@ def run(across: int | None = None, t_end: float | None = None, **overrides) -> l
         tol = 0.10 if n >= 8 else math.inf
         note = f"ruptured at t = {m['t_rupture']:.2f} tau" if m["t_rupture"] is not None \
             else "no rupture"
-        note += f"; rim momentum rate {m['pull_ratio']:.3f} of 2 sigma"
+        note += f"; CSF pull on one end {m['pull_ratio']:.3f} of 2 sigma"
         r = Result("taylor-culick", f"rim speed, {n} particles across"
                    + ("" if n >= 8 else " (reported)"), m["speed"], m["v_tc"], tol, note=note,
                    extra=m)
