@@ -71,6 +71,7 @@ class OutcomeAnalysis:
             t=sim.t, step=sim.step, dt=sim.last.get("dt", math.nan),
             ke_liquid=tot["ke_liquid"], ke=tot["ke"],
             surface_energy=self.cfg.sigma * tot["interface_length"],
+            **{f"power_{k}": v for k, v in sim.solver.powers().items()},
             deformation=tr.deformation,
             mass_error_liquid=abs(tot["mass_liquid"] - t0["mass_liquid"]) / t0["mass_liquid"],
             mass_error_gas=abs(tot["mass_gas"] - t0["mass_gas"]) / t0["mass_gas"],

@@ -65,6 +65,12 @@ class Solver:
         self.density = self.term("density")
         self.shift_c = cfg.shift
         self.stats = [ti.field(float, ()) for _ in range(10)]
+        # the power sum_i m_i F_i . u_i of each force at the last outer step (the energy budget
+        # of the diagnostics): the CSF and the viscous force at its start (the terms add to
+        # these in their outer pass), the pressure pass (pressure and dissipation) at its end
+        self.power_csf = ti.field(float, ())
+        self.power_viscous = ti.field(float, ())
+        self.power_pressure = ti.field(float, ())
 
     def term(self, option: str) -> terms.Term | None:
         """The selected term of config key ``option`` (None where that option selects none)."""
@@ -146,6 +152,8 @@ class Solver:
     def outer_forces(self):
         """f_i: the sum of the outer terms' accelerations (CSF, eq. 16 third term; viscosity)."""
         P = ti.static(self.state.P)
+        self.power_csf[None] = 0.0
+        self.power_viscous[None] = 0.0
         for i in range(self.state.n_active[None]):
             acc = ti.Vector.zero(float, ti.static(self.width["outer"]))
             if ti.static(len(self.outer_terms) > 0):
@@ -252,7 +260,9 @@ class Solver:
         S[3][None] = 1e30
         S[8][None] = 1e30
         S[9][None] = 1e30
+        self.power_pressure[None] = 0.0
         for i in range(self.state.n_active[None]):  # 0-d targets: thread-local reductions
+            self.power_pressure[None] += P[i].m * P[i].a.dot(P[i].u)
             ti.atomic_max(S[0][None], P[i].u.norm())
             ti.atomic_max(S[1][None], P[i].a.norm())
             ti.atomic_max(S[2][None], P[i].f.norm())
@@ -269,6 +279,14 @@ class Solver:
             else:
                 ti.atomic_max(S[6][None], dev)
                 ti.atomic_min(S[9][None], P[i].h)
+
+    def powers(self) -> dict[str, float]:
+        """The power of each force, sum_i m_i F_i . u_i, at the last outer step: ``csf`` and
+        ``viscous`` (held over the step) at its start, ``pressure`` (the pressure pass:
+        pressure and numerical dissipation) at its end. The kinetic energy changes at their sum;
+        a conservative CSF does the work -sigma dL/dt of the surface."""
+        return dict(csf=float(self.power_csf[None]), viscous=float(self.power_viscous[None]),
+                    pressure=float(self.power_pressure[None]))
 
     def step_stats(self) -> dict[str, float]:
         self._reduce_stats()

@@ -168,4 +168,5 @@ def test_every_preset_runs_two_steps(name, tmp_path):
     assert s["outcome"] in ("unsettled", "coalescence")
     rows = json.loads((out / "diagnostics.json").read_text())
     assert {"ke_liquid", "surface_energy", "gap_pressure_max", "n_liquid", "n_gas",
-            "momentum_drift", "n_fragments"} <= set(rows[-1])
+            "momentum_drift", "n_fragments", "power_csf", "power_viscous",
+            "power_pressure"} <= set(rows[-1])

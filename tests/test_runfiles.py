@@ -76,7 +76,8 @@ def test_resume_matches_the_uninterrupted_run(tmp_path):
     da = json.loads((a / "diagnostics.json").read_text())
     db = json.loads((b / "diagnostics.json").read_text())
     assert [r["t"] for r in da] == pytest.approx([r["t"] for r in db], abs=1e-12)
-    for key in ("ke_liquid", "surface_energy", "momentum_x", "deformation"):
+    for key in ("ke_liquid", "surface_energy", "momentum_x", "deformation", "power_csf",
+                "power_pressure"):
         np.testing.assert_allclose([r[key] for r in db], [r[key] for r in da], rtol=1e-12,
                                    atol=1e-15, err_msg=key)
     sa = json.loads((a / "summary.json").read_text())

@@ -164,6 +164,7 @@ class CSF(Term):
             scale = 1.0  # the pair terms carry their curvature
         P[i].f = self.s.inputs[0] * scale / self.s.vol(i) * ti.Vector([ret[self.k],
                                                                         ret[self.k + 1]])
+        self.s.power_csf[None] += P[i].m * P[i].f.dot(P[i].u)
 
     @ti.func
     def outer_commit(self, i):
@@ -185,5 +186,7 @@ class CSF(Term):
             self.net[2] += P[i].m * P[i].gmag
         for i in range(self.s.state.n_active[None]):
             if self.net[2] > 0.0:
-                P[i].f -= P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]])
+                df = P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]])
+                P[i].f -= df
+                self.s.power_csf[None] -= P[i].m * df.dot(P[i].u)
 

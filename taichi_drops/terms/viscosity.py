@@ -31,4 +31,6 @@ class Morris(Term):
     @ti.func
     def outer_finish(self, i, ret: ti.template()):
         P = ti.static(self.s.state.P)
-        P[i].f += ti.Vector([ret[self.k], ret[self.k + 1]])
+        a = ti.Vector([ret[self.k], ret[self.k + 1]])
+        P[i].f += a
+        self.s.power_viscous[None] += P[i].m * a.dot(P[i].u)

@@ -26,7 +26,10 @@ def period_theory(sigma: float, rho_gas: float) -> float:
 
 
 def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
-           sample: float = 0.02, **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
+           sample: float = 0.02, budget: dict[str, list[float]] | None = None,
+           **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
+    """Anisotropy of the drop every ``sample`` to ``t_end``; ``budget`` (a dict) gains, at the
+    same times, the kinetic energy and the power of each force (:meth:`Solver.powers`)."""
     st = "csf" if sigma > 0 else "none"
     cfg = config.make(case="drop", we=1.0 / sigma if sigma > 0 else 1.0, surface_tension=st,
                       re=overrides.pop("re", 1000.0), box=overrides.pop("box", (3.0, 3.0)),
@@ -38,7 +41,22 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
     for t in ts:
         sim.run(t)
         a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
+        if budget is not None:
+            for k, v in dict(ke=sim.totals()["ke"], **sim.solver.powers()).items():
+                budget.setdefault(k, []).append(v)
     return ts, np.array(a), sim
+
+
+def energy_budget(ts: np.ndarray, budget: dict[str, list[float]], t_end: float
+                  ) -> tuple[float, dict[str, float]]:
+    """The kinetic energy's change over [0, t_end] and the work of each force (trapezoid over
+    the samples; the first sample precedes any step, so its powers are 0 and it is left out)."""
+    s = (ts > 0.0) & (ts <= t_end + 1e-9)
+    ke = np.asarray(budget["ke"])
+    work = {k: float(np.trapezoid(np.asarray(budget[k])[s], ts[s]))
+            for k in ("csf", "viscous", "pressure")}
+    k0 = int(np.argmax(s))
+    return float(ke[s][-1] - ke[k0]), work
 
 
 def fit(ts: np.ndarray, a: np.ndarray) -> tuple[float, float, int]:
@@ -72,7 +90,8 @@ def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
     cfg0 = config.make(case="drop", we=1 / sigma)
     T = period_theory(sigma, cfg0.rho_gas)
     re = overrides.get("re", 1000.0)
-    ts, a, sim = series(sigma, resolution, periods * T, **overrides)
+    budget: dict[str, list[float]] = {}
+    ts, a, sim = series(sigma, resolution, periods * T, budget=budget, **overrides)
     period, beta, ncross = fit(ts, a)
     nu = 1.0 / re
     beta_visc = 4 * nu / R**2
@@ -83,6 +102,19 @@ def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
     if math.isfinite(beta):
         out.append(Result("oscillation", "decay rate / (4 nu/R^2) (reported; goal within 2x)",
                           beta / beta_visc, 1.0, math.inf, goal=1.0, extra=extra))
+    # the energy budget over the first quarter period, where the kinetic energy of the
+    # starting flow goes into the surface: the powers must add up to the kinetic energy's
+    # change (a check of the budget), and a conservative CSF would do all of that work less
+    # the physical dissipation (reported)
+    dke, work = energy_budget(ts, budget, T / 4)
+    ke0 = float(budget["ke"][int(np.argmax(ts > 0.0))])
+    note = ", ".join(f"W_{k} {v:+.3g}" for k, v in work.items()) + f"; KE {ke0:.3g}"
+    out.append(Result("oscillation", "energy budget: work of the forces against the kinetic "
+                      "energy's change over T/4, error / KE", sum(work.values()) - dke, 0.0,
+                      0.1 * ke0, note=note, extra=dict(dke=dke, ke0=ke0, **work)))
+    out.append(Result("oscillation", "CSF work over T/4 / kinetic energy's change (reported; "
+                      "goal 1)", work["csf"] / dke if dke else math.nan, 1.0, math.inf,
+                      goal=0.1, note=note))
     if control:
         ts0, a0, _sim0 = series(0.0, resolution, min(periods, 1.6) * T, **overrides)
         later = ts0 > 0.1 * T
