@@ -17,6 +17,7 @@ import numpy as np
 
 from .analysis.outcome import Outcome, OutcomeTracker
 from .config import Config
+from .diagnostics import work
 from .schedule import Callback
 from .simulation import BlowUp, Simulation
 
@@ -165,6 +166,20 @@ class CollisionRun:
                 if r["gap_particles"] and r["n_fragments"] >= 2 and not r["touched"]]
         return float(np.max(film)) if film else None
 
+    def energy_budget(self) -> dict[str, float]:
+        """Work of each force over the run (trapezoid of the rows' powers in time) and the
+        kinetic and surface energies' changes, in rho_L U^2 D^2: the kinetic energy changes by
+        the works' sum; a conservative CSF's work is minus the surface energy's change."""
+        rows = [r for r in self.rows if "power_csf" in r]  # (rows of older runs lack them)
+        if not rows:
+            return {}
+        t = [r["t"] for r in rows]
+        out = {f"work_{k}": work(t, [r[f"power_{k}"] for r in rows])
+               for k in ("csf", "viscous", "pressure")}
+        out["ke_change"] = rows[-1]["ke"] - rows[0]["ke"]
+        out["surface_energy_change"] = rows[-1]["surface_energy"] - rows[0]["surface_energy"]
+        return out
+
     def summary(self) -> dict:
         cfg, sim, out = self.cfg, self.sim, self.outcome
         rows = self.rows
@@ -190,6 +205,7 @@ class CollisionRun:
             mass_error=max(max(r["mass_error_liquid"], r["mass_error_gas"]) for r in rows),
             momentum_drift=max(r["momentum_drift"] for r in rows),
             gap_pressure_max=self._gap_before_contact(),
+            energy_budget=self.energy_budget(),
             outer_steps=sim.step, acoustic_steps=sim.acoustic_steps, t=sim.t,
             particles=sim.n, wall_s=sim.wall, wall_s_solver=sim.wall_steps,
             timings=dict(setup_s=sim.wall_setup, steps_s=sim.wall_steps,

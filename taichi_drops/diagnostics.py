@@ -12,6 +12,12 @@ KEYS = ("px", "py", "ke", "mass_liquid", "mass_gas", "area_liquid", "ke_liquid",
         "interface_length")
 
 
+def work(t, power) -> float:
+    """The time integral of sampled powers (trapezoid rule): a force's work over the samples."""
+    t, p = np.asarray(t, dtype=float), np.asarray(power, dtype=float)
+    return float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+
+
 @ti.data_oriented
 class Totals:
     """Momentum, kinetic energy (all, liquid), mass per phase, liquid area and interface length

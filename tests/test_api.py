@@ -18,6 +18,20 @@ def test_run_open_and_render(tmp_path):
     assert out.is_file() and out.stat().st_size > 1000
 
 
+def test_energy_budget_adds_up_through_the_impact(tmp_path):
+    """summary.json's energy budget: the forces' works (the diagnostics rows' powers,
+    integrated) add up to the kinetic energy's change, through contact and merging. Measured
+    at 10/D to t = 1 (the stretching preset): -0.0197 against -0.0202, 0.25 % of the
+    starting kinetic energy (0.196); tolerance 2 %."""
+    run = td.run("stretching", out=tmp_path / "e", resolution=10, t_end=1.0, threads=2,
+                 picture=False)
+    eb = run.summary["energy_budget"]
+    works = eb["work_csf"] + eb["work_viscous"] + eb["work_pressure"]
+    ke0 = float(run.diagnostics["ke"][0])
+    assert abs(works - eb["ke_change"]) < 0.02 * ke0, (works, eb)
+    assert eb["work_viscous"] < 0.0 and eb["ke_change"] < 0.0
+
+
 def test_bad_input_is_a_config_error_with_the_cli_message(tmp_path):
     with pytest.raises(td.ConfigError, match="we"):
         td.run("stretching", out=tmp_path / "b", we=-1.0)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .. import config
+from .. import config, diagnostics
 from ..initial import lattice_box
 from ..simulation import Simulation
 from . import Result, check
@@ -53,7 +53,7 @@ def energy_budget(ts: np.ndarray, budget: dict[str, list[float]], t_end: float
     the samples; the first sample precedes any step, so its powers are 0 and it is left out)."""
     s = (ts > 0.0) & (ts <= t_end + 1e-9)
     ke = np.asarray(budget["ke"])
-    work = {k: float(np.trapezoid(np.asarray(budget[k])[s], ts[s]))
+    work = {k: diagnostics.work(ts[s], np.asarray(budget[k])[s])
             for k in ("csf", "viscous", "pressure")}
     k0 = int(np.argmax(s))
     return float(ke[s][-1] - ke[k0]), work
