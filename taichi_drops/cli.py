@@ -119,6 +119,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="how to draw the gas (default faint)")
     rd.add_argument("--strip", type=int, default=0, metavar="N",
                     help="one PNG of N evenly spaced frames in a row, 2-20")
+    rd.add_argument("--energy", action="store_true",
+                    help="instead of frames, a figure of the run's energy budget (energies and "
+                    "each force's work over time; default output energy.png)")
     rd.add_argument("--dpi", type=int, default=100,
                     help="strips: dots per inch, 50-600 (default 100: --size's height in "
                     "pixels; 300 gives three times the pixels); -o strip.pdf or .svg writes "

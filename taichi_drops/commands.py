@@ -174,6 +174,8 @@ def render(args: argparse.Namespace) -> int:
     if run.dropped:
         print(f"taichi-drops: render: left out {len(run.dropped)} damaged snapshot(s): "
               f"{', '.join(run.dropped[:5])}", file=sys.stderr)
+    if args.energy:
+        return _energy_figure(run, args)
     if len(run) == 0:
         raise ConfigError(f"run: {run.path} holds no snapshots")
     default = f"strip-{'-'.join(fields)}.png" if args.strip else f"movie-{'-'.join(fields)}.mp4"
@@ -192,6 +194,22 @@ def render(args: argparse.Namespace) -> int:
     pad = "; padded to even sizes by a white pixel for H.264" if odd else ""
     print(f"{out} ({len(run)} snapshots{'' if not args.strip else f', {args.strip} in a strip'}"
           f"{pad})")
+    return 0
+
+
+def _energy_figure(run, args: argparse.Namespace) -> int:
+    from .render import energy_figure
+
+    out = Path(args.output) if args.output else run.path.parent / "energy.png"
+    if out.suffix not in (".png", ".pdf", ".svg"):
+        raise ConfigError(f"output: must end in .png, .pdf or .svg, got {out.name!r}")
+    need = ("t", "ke", "surface_energy", "power_csf", "power_viscous", "power_pressure")
+    if any(k not in run.diagnostics for k in need) or len(run.diagnostics["t"]) < 2:
+        raise ConfigError(f"run: {run.path} has no energy budget in its diagnostics (runs "
+                          "since 2026-12-18 have one)")
+    writable(out)
+    energy_figure(run.diagnostics, out, title=str(run.path.parent.name), dpi=args.dpi)
+    print(f"{out} (energy budget, {len(run.diagnostics['t'])} rows)")
     return 0
 
 

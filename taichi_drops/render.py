@@ -328,3 +328,42 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return out
+
+
+def energy_figure(diag: dict[str, np.ndarray], out: Path, title: str = "", dpi: int = 100
+                  ) -> Path:
+    """The run's energy budget from its diagnostics: the kinetic and surface energies over
+    time, and beside them each force's work since the start (the time integral of its power),
+    with the kinetic energy's change that the works add up to and minus the surface energy's
+    change that a conservative CSF's work follows."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .diagnostics import work
+
+    t = np.asarray(diag["t"], dtype=float)
+    ke, se = np.asarray(diag["ke"]), np.asarray(diag["surface_energy"])
+    cum = {k: np.array([work(t[:i + 1], diag[f"power_{k}"][:i + 1]) for i in range(len(t))])
+           for k in ("csf", "viscous", "pressure")}
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
+    a.plot(t, ke, label="kinetic")
+    a.plot(t, se, label="surface (sigma x sum |grad c| V)")
+    a.plot(t, ke + se, "k", lw=1, label="sum")
+    a.set(xlabel="t [D/U]", ylabel="energy [rho_L U^2 D^2]", title="energies")
+    b.plot(t, ke - ke[0], "k", lw=2, label="kinetic energy's change")
+    b.plot(t, sum(cum.values()), "k--", lw=1, label="sum of the works")
+    b.plot(t, cum["csf"], label="CSF")
+    b.plot(t, -(se - se[0]), ":", color="C0", label="minus the surface energy's change")
+    b.plot(t, cum["viscous"], label="viscous")
+    b.plot(t, cum["pressure"], label="pressure pass (incl. dissipation)")
+    b.set(xlabel="t [D/U]", ylabel="work since t = 0", title="work of each force")
+    for ax in (a, b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(out, dpi=dpi)
+    plt.close(fig)
+    return out

@@ -30,6 +30,11 @@ def test_energy_budget_adds_up_through_the_impact(tmp_path):
     ke0 = float(run.diagnostics["ke"][0])
     assert abs(works - eb["ke_change"]) < 0.02 * ke0, (works, eb)
     assert eb["work_viscous"] < 0.0 and eb["ke_change"] < 0.0
+    from taichi_drops import cli
+
+    png = tmp_path / "energy.png"
+    assert cli.main(["render", str(tmp_path / "e"), "--energy", "-o", str(png)]) == 0
+    assert png.stat().st_size > 10_000
 
 
 def test_bad_input_is_a_config_error_with_the_cli_message(tmp_path):
