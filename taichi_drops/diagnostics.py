@@ -12,10 +12,16 @@ KEYS = ("px", "py", "ke", "mass_liquid", "mass_gas", "area_liquid", "ke_liquid",
         "interface_length")
 
 
-def work(t, power) -> float:
-    """The time integral of sampled powers (trapezoid rule): a force's work over the samples."""
+def cumulative_work(t, power) -> np.ndarray:
+    """A force's work since the first sample at every sample: the time integral of its
+    sampled power (trapezoid rule)."""
     t, p = np.asarray(t, dtype=float), np.asarray(power, dtype=float)
-    return float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t))) if len(t) > 1 else 0.0
+    return np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))])
+
+
+def work(t, power) -> float:
+    """A force's work over all the samples (:func:`cumulative_work` at the last)."""
+    return float(cumulative_work(t, power)[-1]) if len(t) else 0.0
 
 
 @ti.data_oriented

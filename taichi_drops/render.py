@@ -341,12 +341,11 @@ def energy_figure(diag: dict[str, np.ndarray], out: Path, title: str = "", dpi: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .diagnostics import work
+    from .diagnostics import cumulative_work
 
     t = np.asarray(diag["t"], dtype=float)
     ke, se = np.asarray(diag["ke"]), np.asarray(diag["surface_energy"])
-    cum = {k: np.array([work(t[:i + 1], diag[f"power_{k}"][:i + 1]) for i in range(len(t))])
-           for k in ("csf", "viscous", "pressure")}
+    cum = {k: cumulative_work(t, diag[f"power_{k}"]) for k in ("csf", "viscous", "pressure")}
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
     a.plot(t, ke, label="kinetic")
     a.plot(t, se, label="surface (sigma x sum |grad c| V)")
