@@ -83,7 +83,7 @@ class Adapter:
         self.side_scale = self.hf * self.ds0 / h_finest  # reach 2 h_0: the gas round i
         self.gas_scale = 2.0 * THIN_HYSTERESIS * self.gas_r / (2.0 * h_finest)
         # hr_i bounds h_j over every j with r_ij < 2 S h_j: S = 1 + skin covers the relative
-        # drift of neighbours until the next call (the normal/curvature passes reach 2 st_support
+        # drift of neighbours until the next call (the surface passes reach 2 solver.hs
         # h only at the interface, where h is uniform, and the kernel tail they could miss there
         # is below 1e-3 of W(0))
         self.S = 1.0 + float(cfg.skin)

@@ -127,8 +127,13 @@ class Config:
     st_weight: str = _f("volume", "neighbour volume weight of the colour gradient and CSF sums: "
                         "V_j, or Hu-Adams (V_i^2 + V_j^2)/(2 V_i) (equal at equal volumes)",
                         choices=("volume", "hu-adams"))
-    st_support: float = _f(1.5, "smoothing length of the normal and curvature passes, in units "
-                           "of h (larger: smoother curvature, more neighbours)", 1.0, 2.0)
+    st_support: float = _f(1.5, "smoothing length of the colour-gradient pass (normals, "
+                           "distance to the interface), in units of h (larger: smoother "
+                           "normals, more neighbours; 2.0 takes stretched sheets apart)", 1.0, 2.0)
+    curvature_support: float = _f(1.5, "smoothing length of the curvature pass and of the "
+                                  "curvature smoothing, in units of h (the normals keep "
+                                  "st_support; larger: less curvature noise, so a CSF nearer "
+                                  "conservative)", 1.0, 2.0)
     curvature_operator: str = _f("corrected", "divergence of the normals: corrected (full "
                                  "correction matrix, exact for linear n) or trace (Adami's "
                                  "scalar renormalisation, biased high where the valid "
@@ -262,7 +267,7 @@ def _check(cfg: Config) -> None:
     bx, by = cfg.box
     if not (bx > 0 and by > 0):
         raise ConfigError(f"box: both sides must be positive, got {cfg.box!r}")
-    support = 2.0 * cfg.h * cfg.st_support * (1.0 + cfg.skin)
+    support = 2.0 * cfg.h * max(cfg.st_support, cfg.curvature_support) * (1.0 + cfg.skin)
     if cfg.case == "collision":  # the two drops side by side, offset by X across the axis
         need_x = 1.0 + cfg.delta + cfg.gap
         need_y = 0.5 * (1.0 + cfg.delta) * (1.0 + cfg.x)
@@ -290,7 +295,8 @@ def _check(cfg: Config) -> None:
         if cfg.asr_ds_max < cfg.dx:
             raise ConfigError(f"asr_ds_max: must be at least the finest spacing {cfg.dx:g} D, "
                               f"got {cfg.asr_ds_max:g}")
-        per_ds = 2.0 * max(1.0, cfg.st_support) * cfg.h_factor * (1.0 + cfg.skin)
+        per_ds = 2.0 * max(1.0, cfg.st_support, cfg.curvature_support) * cfg.h_factor \
+            * (1.0 + cfg.skin)
         if min(bx, by) < 2.0 * per_ds * cfg.asr_ds_max:
             raise ConfigError(f"asr_ds_max: a coarse particle's reach {per_ds * cfg.asr_ds_max:.3g}"
                               f" D exceeds half the box {tuple(cfg.box)}; must be at most "

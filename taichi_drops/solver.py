@@ -30,7 +30,9 @@ class Solver:
     def __init__(self, cfg: Config, state: ParticleState):
         self.cfg = cfg
         self.state = state
-        self.hs = float(cfg.st_support)  # smoothing-length factor of the normal/curvature passes
+        # reach of the surface passes (normals at st_support, curvature and its smoothing at
+        # curvature_support), in units of h
+        self.hs = float(max(cfg.st_support, cfg.curvature_support))
         # without adaptive resolution (of the gas or of thin liquid) every particle has
         # h = cfg.h: the grid's scan and the kernel averages (eqs. 13-14) are specialised for it
         # at compile time; with it the cells stay sized for cfg.h (thin-liquid particles are
@@ -125,7 +127,7 @@ class Solver:
     # 1. interface flag and density re-initialisation (the density term's outer level)
     @ti.kernel
     def density_reinit(self, reinit: ti.template()):
-        """Interface flag (another phase in the cells within 2 st_support h) and the density
+        """Interface flag (another phase in the cells within 2 hs h) and the density
         term's re-initialisation in mode ``reinit`` (0: none, 1: both phases, 2: the gas, 3:
         the gas whose neighbours all have the finest h; a run uses the config's mode)."""
         P = ti.static(self.state.P)
@@ -157,7 +159,7 @@ class Solver:
         for i in range(self.state.n_active[None]):
             acc = ti.Vector.zero(float, ti.static(self.width["outer"]))
             if ti.static(len(self.outer_terms) > 0):
-                if P[i].near:  # curvature smoothing reaches 2 st_support h
+                if P[i].near:  # curvature smoothing reaches 2 curvature_support h
                     self.grid.for_each_within(i, self.hs, self._t_outer, acc)
                 else:
                     self.grid.for_each(i, self._t_outer, acc)

@@ -51,6 +51,27 @@ def test_interface_curvature_and_total_force(resolution):
     assert fr[s["phase"] == LIQUID].sum() / fr.sum() > 0.99
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("resolution", [20, 40])
+def test_wider_curvature_support_halves_the_curvature_scatter(resolution):
+    # physics.curvature_support: the curvature and its smoothing over 2 h instead of 1.5 h, the
+    # normals as before. On the lattice drop the liquid side's kappa scatters by 0.44 (20/D)
+    # and 1.07 (40/D) about 1/R = 2 at 1.5, by 0.21 and 0.50 at 2.0; the mean and the total
+    # force stay (20/D: 1.97 -> 2.00, force 0.958 -> 0.965 of 2 pi sigma).
+    def kappa(support):
+        cfg, s, d = _frozen(resolution, curvature_support=support)
+        liq = (np.linalg.norm(s["n"], axis=1) > 0) & (s["phase"] == LIQUID)
+        r = np.linalg.norm(d, axis=1)
+        fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum()
+        return s["kappa"][liq], fr / (2 * np.pi * cfg.sigma)
+
+    k15, _ = kappa(1.5)
+    k20, f20 = kappa(2.0)
+    assert k20.std() < 0.6 * k15.std()
+    assert k20.mean() == pytest.approx(2.0, rel=0.05)
+    assert f20 == pytest.approx(1.0, rel=0.05)
+
+
 def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
     """kappa r on the two layers beside the interface when the normals are a circle's exact
     ones (-x/|x|), over the valid-normal band the colour gradient gives (mapping off)."""

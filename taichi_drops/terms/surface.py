@@ -19,7 +19,8 @@ class CSF(Term):
 
     option = "surface_tension"
     choices = ("csf",)
-    keys = ("surface_tension", "st_weight", "st_support", "curvature_operator",
+    keys = ("surface_tension", "st_weight", "st_support", "curvature_support",
+            "curvature_operator",
             "curvature_faces", "curvature_mapping", "csf_curvature", "csf_net_force",
             "curvature_smoothing", "we", "delta")
     fields = ("x", "h", "m", "rho", "phase", "near", "n", "gmag", "dist", "kappa", "aux", "f")
@@ -33,7 +34,8 @@ class CSF(Term):
 
     def __init__(self, solver, cfg):
         super().__init__(solver, cfg)
-        self.hs = float(cfg.st_support)
+        self.hs = float(cfg.st_support)  # the colour gradient's smoothing length / h
+        self.hk = float(cfg.curvature_support)  # the curvature's and its smoothing's
         self.smooth = bool(cfg.curvature_smoothing)
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
@@ -107,7 +109,7 @@ class CSF(Term):
     def _t_curv(self, i, j, d, r, ret: ti.template()):
         P = ti.static(self.s.state.P)
         if r > 0.0 and self.same_face(i, j):
-            grad = self.s.dW(r, i, j, self.hs) / r * d
+            grad = self.s.dW(r, i, j, self.hk) / r * d
             ret += surface_tension.curvature_terms(P[i].n, P[j].n, d, grad, self.s.vol(j))
 
     @ti.kernel
@@ -117,7 +119,7 @@ class CSF(Term):
             P[i].kappa = 0.0
             if P[i].n.norm_sqr() > 0.0:
                 nd = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-                self.s.grid.for_each_within(i, self.hs, self._t_curv, nd)
+                self.s.grid.for_each_within(i, self.hk, self._t_curv, nd)
                 k, ok = surface_tension.curvature_from_terms(nd, self.corrected)
                 if ok:
                     if ti.static(self.mapping):
@@ -131,7 +133,7 @@ class CSF(Term):
         P = ti.static(self.s.state.P)
         if ti.static(self.smooth):
             if self.same_face(i, j):
-                wgt = self.s.W(r, i, j, self.hs) * self.s.vol(j) * P[j].gmag
+                wgt = self.s.W(r, i, j, self.hk) * self.s.vol(j) * P[j].gmag
                 ret[self.k + 2] += wgt * P[j].kappa
                 ret[self.k + 3] += wgt
 
