@@ -38,14 +38,34 @@ def run_series(path: str | Path) -> dict:
     box = cfg["box"]
     dx = 1.0 / cfg["resolution"]
     box = [round(b / dx) * dx for b in box]  # the lattice box the run used
-    rows, frags = [], []
+    rows, frags, film = [], [], {}
     shift = float(cfg.get("gap", refs.GAP)) - refs.GAP
     for snap in run:
         frags = shape.fragments(snap, box, m_base=dx * dx)  # rho_L = 1
         rows.append(shape.row(snap["t"] - shift, frags))
+        for t in shape.FILM_TIMES:
+            if abs(snap["t"] - shift - t) < 0.01:
+                film[t] = shape.film_particles(snap, box)
     series = {k: np.array([r[k] for r in rows]) for k in rows[0]}
-    return dict(config=cfg, series=series, frags=frags, shift=shift, box=box,
+    return dict(config=cfg, series=series, frags=frags, shift=shift, box=box, film=film,
                 outcome=(run.outcome or {}).get("outcome"))
+
+
+def film_rows(case: str, got: dict, ref) -> list[Result]:
+    """Reported rows (head-on runs): the film's thickness along the axis at the centre, and at
+    the heights shape.FILM_HEIGHTS in the note, against the finest reference's contours."""
+    out = []
+    for t, mine in sorted(got["film"].items()):
+        if not len(ref.contour_times) or np.min(np.abs(ref.contour_times - t)) > 0.01:
+            continue
+        theirs = shape.film_contours(ref.contours(t))
+        at = ", ".join(f"y = {y:g}: {a:.3f} against {b:.3f}"
+                       for y, a, b in zip(shape.FILM_HEIGHTS, mine, theirs))
+        out.append(Result(case, f"film thickness along the axis at the centre, t = {t:g} [D]",
+                          mine[0], theirs[0], math.inf, note=f"reported ({at})",
+                          extra=dict(heights=list(shape.FILM_HEIGHTS), run=mine,
+                                     reference=theirs)))
+    return out
 
 
 def _range_row(case: str, q: str, measured: float | None, values: list[float | None],
@@ -136,6 +156,8 @@ def compare(path: str | Path, name: str | None = None) -> dict:
                       f"{end['n_satellites']} satellites", reference=rs))
     rows.append(Result(case, "debris share of the liquid (under 5 particles)",
                        end["debris_share"], 0.0, DEBRIS_MAX, note="at most 1 %"))
+    if abs(cfg["x"]) < 1e-9:
+        rows += film_rows(case, got, ref)
     return dict(run=str(path), reference=ref.name, references=[r.name for r in cands],
                 time_shift=got["shift"], t_end_run=t_run, t_end_reference=t_ref,
                 measures=dict(run=mine, reference={r.name: s for r, s in zip(cands, theirs)}),

@@ -80,6 +80,21 @@ def test_fragments_extents_centroids_and_the_periodic_seam():
     assert row["n_main"] == 2 and row["ext_x_largest"] == pytest.approx(1.05)
 
 
+def test_film_thickness_of_a_slab_from_particles_and_from_its_outline():
+    # a slab 0.3 D along the axis (6 columns of 0.05) and 2 D across, centred on the box:
+    # its thickness is 0.3 at y = 0 and 0.5 and nothing beyond its end at 1.0
+    box = np.array([4.0, 4.0])
+    gx, gy = np.arange(-0.125, 0.13, 0.05), np.arange(-0.95, 0.96, 0.05)
+    p = np.stack(np.meshgrid(gx, gy, indexing="ij"), -1).reshape(-1, 2) + 2.0
+    n = len(p)
+    snap = dict(x=p, m=np.full(n, 0.0025), rho=np.ones(n), phase=np.ones(n, int))
+    th = shape.film_particles(snap, box, heights=(0.0, 0.5, 1.2))
+    assert th == pytest.approx([0.3, 0.3, 0.0], abs=1e-9)
+    outline = np.array([[-0.15, -1.0], [0.15, -1.0], [0.15, 1.0], [-0.15, 1.0]])
+    hole = np.array([[-0.05, 0.4], [0.05, 0.4], [0.05, 0.6], [-0.05, 0.6]])  # a bubble
+    assert shape.film_contours([outline, hole], (0.0, 0.5, 1.2)) == pytest.approx([0.3, 0.2, 0])
+
+
 def test_breakup_is_the_first_split_into_two_main_fragments_after_the_merge():
     s = shape.summarise(dict(t=np.arange(6.0), n_main=np.array([2, 1, 1, 2, 1, 2]),
                              ext_x_largest=np.array([1, 2, 1.5, 1, 1, 1.0]),
@@ -108,6 +123,7 @@ def test_compare_command_on_a_short_run(tmp_path):
     # the merged drops at t <= 0.4: about 2 D along the axis, as the reference (1.91 D)
     assert ext["expected"] == pytest.approx(1.90625)
     assert math.isclose(ext["measured"], 2.0, rel_tol=0.1)
+    assert not any(k.startswith("film thickness") for k in q)  # no snapshot at t = 2 to 5
     assert (out / "compare.png").stat().st_size > 10_000
     assert cli.main(["compare", str(out), "--reference", "nope"]) == 2
     assert cli.main(["compare", str(tmp_path / "missing")]) == 2

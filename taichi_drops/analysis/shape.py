@@ -86,6 +86,45 @@ def summarise(series: dict[str, np.ndarray]) -> dict:
     return out
 
 
+FILM_HEIGHTS = (0.0, 0.5, 1.0)  # heights across the axis of the film-thickness rows [D]
+FILM_TIMES = (2.0, 3.0, 4.0, 5.0)  # times of the reported film thicknesses [D/U]
+
+
+def film_particles(snap: dict[str, np.ndarray], box: Sequence[float],
+                   heights: Sequence[float] = FILM_HEIGHTS, liquid: int = 1) -> list[float]:
+    """Thickness of the liquid along the axis (x) at each height y across it, from the
+    liquid's centre of mass: the liquid area within 1.5 spacings of the line over the strip's
+    width (a head-on sheet's film drains at y = 0 while its rims gather liquid further out)."""
+    L = np.asarray(box, float)
+    liq = snap["phase"] == liquid
+    x, a = snap["x"][liq], snap["m"][liq] / snap["rho"][liq]
+    ang = 2.0 * np.pi * x / L
+    w = a / a.sum()
+    c = (L / (2.0 * np.pi) * np.arctan2(w @ np.sin(ang), w @ np.cos(ang))) % L
+    d = x - c
+    d -= L * np.round(d / L)
+    half = 1.5 * float(np.sqrt(np.median(a)))
+    e = [d[:, 1] - y for y in heights]  # the strip half-open: three rows of a lattice
+    return [float(a[(v >= -half) & (v < half)].sum() / (2.0 * half)) for v in e]
+
+
+def film_contours(contours: list[np.ndarray],
+                  heights: Sequence[float] = FILM_HEIGHTS) -> list[float]:
+    """The same from closed interface polylines (x, y; the VOF's, centred): the length of the
+    line y = height inside the liquid (even-odd crossings)."""
+    out = []
+    for y in heights:
+        xs: list[float] = []
+        for c in contours:
+            p, q = c, np.roll(c, -1, axis=0)
+            m = (p[:, 1] - y) * (q[:, 1] - y) < 0
+            f = (y - p[m, 1]) / (q[m, 1] - p[m, 1])
+            xs.extend(p[m, 0] + f * (q[m, 0] - p[m, 0]))
+        xs.sort()
+        out.append(float(np.sum(np.diff(xs)[::2])) if len(xs) % 2 == 0 else float("nan"))
+    return out
+
+
 def end_state(frags: list[dict]) -> dict:
     """Main fragments (the two largest, each of >= 10 % of the liquid: a binary collision
     leaves at most two main drops), satellite and debris shares of the liquid."""
