@@ -179,7 +179,7 @@ def run_cases(todo: list[dict], scheduler: str | None, workers: int, quiet: bool
         futures = client.map(run_case, todo, pure=False)
         with bar("cases {task.completed}/{task.total}", disable=quiet) as prog:
             task = prog.add_task("sweep", total=len(todo), info="")
-            done = stopped = 0  # the bar counts cases that ended, not those a signal stopped
+            stopped = 0  # the bar counts cases that ended, not those a signal stopped
             for k, fut in enumerate(as_completed(futures), start=1):
                 if got:
                     stop_cases(todo)  # a case that started as the signal came
@@ -189,10 +189,10 @@ def run_cases(todo: list[dict], scheduler: str | None, workers: int, quiet: bool
                     row = dict(status="failed", name="?", error=str(e))
                 failed += row["status"] not in ("ok", "interrupted")
                 stopped += row["status"] == "interrupted"
-                done += row["status"] != "interrupted"
                 running = min(len(todo) - k, len(client.nthreads()))
-                prog.update(task, completed=done, info=f"{row['name']}: {row.get('outcome')} | "
-                            f"running {running}, failed {failed}, stopped {stopped}")
+                prog.update(task, completed=k - stopped,
+                            info=f"{row['name']}: {row.get('outcome')} | running {running}, "
+                            f"failed {failed}, stopped {stopped}")
     finally:
         client.close()
         if cluster is not None:

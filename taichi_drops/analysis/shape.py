@@ -35,12 +35,7 @@ def fragments(snap: dict[str, np.ndarray], box: Sequence[float],
     for k in np.unique(lab):
         s = lab == k
         w = m[s] / m[s].sum()
-        # the circular mean per axis, then offsets from it: a fragment across the periodic
-        # seam stays in one piece (any fragment shorter than the box)
-        ang = 2.0 * np.pi * x[s] / L
-        c0 = (L / (2.0 * np.pi) * np.arctan2(w @ np.sin(ang), w @ np.cos(ang))) % L
-        d = x[s] - c0
-        d -= L * np.round(d / L)
+        c0, d = _periodic_offsets(x[s], w, L)
         p = d + (c0 - 0.5 * L)
         lo = (p - 0.5 * dx[s, None]).min(0)
         hi = (p + 0.5 * dx[s, None]).max(0)
@@ -53,6 +48,18 @@ def fragments(snap: dict[str, np.ndarray], box: Sequence[float],
                         ymin=float(lo[1]), ymax=float(hi[1]),
                         drop1=float(w[tag[s] == 1].sum())))
     return sorted(out, key=lambda f: -f["area"])
+
+
+def _periodic_offsets(x: np.ndarray, w: np.ndarray, L: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """The w-weighted circular mean per axis of points x in the periodic box L, and each
+    point's offset from it: a body across the periodic seam stays in one piece (any body
+    shorter than the box)."""
+    ang = 2.0 * np.pi * x / L
+    c0 = (L / (2.0 * np.pi) * np.arctan2(w @ np.sin(ang), w @ np.cos(ang))) % L
+    d = x - c0
+    d -= L * np.round(d / L)
+    return c0, d
 
 
 def row(t: float, frags: list[dict]) -> dict:
@@ -95,14 +102,9 @@ def film_particles(snap: dict[str, np.ndarray], box: Sequence[float],
     """Thickness of the liquid along the axis (x) at each height y across it, from the
     liquid's centre of mass: the liquid area within 1.5 spacings of the line over the strip's
     width (a head-on sheet's film drains at y = 0 while its rims gather liquid further out)."""
-    L = np.asarray(box, float)
     liq = snap["phase"] == liquid
     x, a = snap["x"][liq], snap["m"][liq] / snap["rho"][liq]
-    ang = 2.0 * np.pi * x / L
-    w = a / a.sum()
-    c = (L / (2.0 * np.pi) * np.arctan2(w @ np.sin(ang), w @ np.cos(ang))) % L
-    d = x - c
-    d -= L * np.round(d / L)
+    _, d = _periodic_offsets(x, a / a.sum(), np.asarray(box, float))
     half = 1.5 * float(np.sqrt(np.median(a)))
     e = [d[:, 1] - y for y in heights]  # the strip half-open: three rows of a lattice
     return [float(a[(v >= -half) & (v < half)].sum() / (2.0 * half)) for v in e]
