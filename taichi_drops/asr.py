@@ -96,7 +96,7 @@ class Adapter:
         # thin liquid: the local thickness H of a liquid particle [D]; of a gas particle, the
         # liquid share (by volume) round it (enclosed gas: THIN_ENCLOSED)
         self.thick = ti.field(float, cap)
-        self.ke_loss = ti.field(float, ())
+        self.ke_loss = ti.field(ti.f64, ())
         if self.thin_gas:  # per gas particle: the level to split to, the level to merge to
             self.gas_lv = ti.Vector.field(2, float, cap)
 

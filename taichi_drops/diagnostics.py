@@ -31,7 +31,7 @@ class Totals:
 
     def __init__(self, state: ParticleState):
         self.state = state
-        self.sums = ti.field(float, len(KEYS))
+        self.sums = ti.field(ti.f64, len(KEYS))  # f64 whatever the run's precision
 
     @ti.kernel
     def _reduce(self):

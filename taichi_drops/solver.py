@@ -70,9 +70,10 @@ class Solver:
         # the power sum_i m_i F_i . u_i of each force at the last outer step (the energy budget
         # of the diagnostics): the CSF and the viscous force at its start (the terms add to
         # these in their outer pass), the pressure pass (pressure and dissipation) at its end
-        self.power_csf = ti.field(float, ())
-        self.power_viscous = ti.field(float, ())
-        self.power_pressure = ti.field(float, ())
+        # (sums over every particle: f64 accumulators whatever the run's precision)
+        self.power_csf = ti.field(ti.f64, ())
+        self.power_viscous = ti.field(ti.f64, ())
+        self.power_pressure = ti.field(ti.f64, ())
 
     def term(self, option: str) -> terms.Term | None:
         """The selected term of config key ``option`` (None where that option selects none)."""

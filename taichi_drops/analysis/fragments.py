@@ -53,7 +53,7 @@ class FragmentLabeler:
         self.grid = grid
         self.link = float(link)
         self.changed = ti.field(ti.i32, ())
-        self.sums = ti.Vector.field(NSUM, float, state.capacity)
+        self.sums = ti.Vector.field(NSUM, ti.f64, state.capacity)  # f64 at --fp 32 too
         self.gap_p = ti.field(float, ())
         self.gap_n = ti.field(ti.i32, ())
 

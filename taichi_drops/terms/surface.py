@@ -46,7 +46,7 @@ class CSF(Term):
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
-        self.net = ti.field(float, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
+        self.net = ti.field(ti.f64, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
 
     def before_outer(self) -> None:
         self.colour_gradient()
@@ -188,7 +188,8 @@ class CSF(Term):
             self.net[2] += P[i].m * P[i].gmag
         for i in range(self.s.state.n_active[None]):
             if self.net[2] > 0.0:
-                df = P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]])
+                df = ti.cast(P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]]),
+                             float)
                 P[i].f -= df
                 self.s.power_csf[None] -= P[i].m * df.dot(P[i].u)
 
