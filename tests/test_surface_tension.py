@@ -1,4 +1,5 @@
-"""CSF building blocks on a frozen lattice drop (R = 0.5, water/air): curvature and force."""
+"""CSF building blocks on a frozen lattice drop (R = 0.5, water/air) and the same lattice turned
+inside out (a bubble): curvature and force."""
 
 import numpy as np
 import pytest
@@ -70,6 +71,46 @@ def test_wider_curvature_support_halves_the_curvature_scatter(resolution):
     assert k20.std() < 0.6 * k15.std()
     assert k20.mean() == pytest.approx(2.0, rel=0.05)
     assert f20 == pytest.approx(1.0, rel=0.05)
+
+
+def _lattice_bubble(resolution=20):
+    """The lattice drop turned inside out: a gas disc of R 0.5 in liquid, frozen (cfg, snapshot,
+    offsets from the centre)."""
+    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution)
+    a = {k: np.array(v) for k, v in initial.particles(cfg).items()}
+    was_liquid = a["phase"] == LIQUID
+    rho_gas = a["rho0"][~was_liquid][0]
+    a["phase"] = np.where(was_liquid, 0, LIQUID).astype(np.int32)
+    a["tag"] = a["phase"].copy()
+    a["rho0"] = np.where(was_liquid, rho_gas, 1.0)
+    a["rho"], a["m"], a["p"] = a["rho0"].copy(), a["rho0"] * cfg.dx**2, np.zeros(len(a["m"]))
+    st = ParticleState(len(a["x"]))
+    st.load(a)
+    sol = Solver(cfg, st)
+    sol.grid.rebuild()
+    sol.density_reinit(1)
+    sol.update_outer_forces()
+    s = st.snapshot()
+    return cfg, s, _offsets(cfg, s)
+
+
+@pytest.mark.slow
+def test_concave_interface_bubble_curvature_and_pull():
+    # The film of a spreading sheet joins its thick centre through concave faces, where the
+    # VOF reference's pressure is negative; the CSF must see negative curvature as well as it
+    # sees positive. Bubble of R 0.5 at 20/D: liquid-side kappa -2.16 (std 0.69) against
+    # exact -2 (the drop: +1.97, std 0.44); the liquid is pulled towards the bubble's centre
+    # by 1.035 of 2 pi sigma (the drop: 0.958).
+    cfg, s, d = _lattice_bubble(20)
+    r = np.linalg.norm(d, axis=1)
+    valid = np.linalg.norm(s["n"], axis=1) > 0
+    liq = valid & (s["phase"] == LIQUID)
+    assert s["kappa"][liq].mean() == pytest.approx(-2.0, rel=0.10)
+    # normals point into the liquid: away from the centre
+    assert np.mean(np.sum(s["n"][valid] * d[valid], axis=1) > 0) > 0.95
+    fr = -(s["m"][:, None] * s["f"] * d / np.maximum(r, 1e-12)[:, None]).sum(1)
+    assert fr.sum() / (2 * np.pi * cfg.sigma) == pytest.approx(1.0, rel=0.10)
+    assert fr[s["phase"] == LIQUID].sum() / fr.sum() > 0.99
 
 
 def _radial_normals_divergence(operator: str, resolution: int) -> np.ndarray:
