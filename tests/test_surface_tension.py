@@ -13,13 +13,17 @@ from taichi_drops.state import LIQUID, ParticleState
 def _lattice_drop(resolution=20, **over):
     """The drop on its lattice at rest, sorted and density re-initialised: (cfg, state, solver)."""
     cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution, **over)
-    arrays = initial.particles(cfg)
+    return (cfg, *_sorted_state(cfg, initial.particles(cfg)))
+
+
+def _sorted_state(cfg, arrays):
+    """State and solver of ``arrays``, sorted and density re-initialised."""
     st = ParticleState(len(arrays["x"]))
     st.load(arrays)
     sol = Solver(cfg, st)
     sol.grid.rebuild()
     sol.density_reinit(1)
-    return cfg, st, sol
+    return st, sol
 
 
 def _offsets(cfg, s):
@@ -84,11 +88,7 @@ def _lattice_bubble(resolution=20):
     a["tag"] = a["phase"].copy()
     a["rho0"] = np.where(was_liquid, rho_gas, 1.0)
     a["rho"], a["m"], a["p"] = a["rho0"].copy(), a["rho0"] * cfg.dx**2, np.zeros(len(a["m"]))
-    st = ParticleState(len(a["x"]))
-    st.load(a)
-    sol = Solver(cfg, st)
-    sol.grid.rebuild()
-    sol.density_reinit(1)
+    st, sol = _sorted_state(cfg, a)
     sol.update_outer_forces()
     s = st.snapshot()
     return cfg, s, _offsets(cfg, s)
