@@ -37,7 +37,7 @@ from .config import Config
 from .sph import shift
 from .sph.kernel import SUPPORT, dw_bar, w
 from .sph.neighbors import CellGrid, min_image
-from .state import GAS, LIQUID, ParticleState
+from .state import GAS, LIQUID, SUM, ParticleState
 
 NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag``
 # thin liquid: the levels halve the mass exactly, so a merge threshold between 0.5 and 1 (the
@@ -96,7 +96,7 @@ class Adapter:
         # thin liquid: the local thickness H of a liquid particle [D]; of a gas particle, the
         # liquid share (by volume) round it (enclosed gas: THIN_ENCLOSED)
         self.thick = ti.field(float, cap)
-        self.ke_loss = ti.field(ti.f64, ())
+        self.ke_loss = ti.field(SUM, ())
         if self.thin_gas:  # per gas particle: the level to split to, the level to merge to
             self.gas_lv = ti.Vector.field(2, float, cap)
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import taichi as ti
 
-from .state import LIQUID, ParticleState
+from .state import LIQUID, SUM, ParticleState
 
 KEYS = ("px", "py", "ke", "mass_liquid", "mass_gas", "area_liquid", "ke_liquid",
         "interface_length")
@@ -31,7 +31,7 @@ class Totals:
 
     def __init__(self, state: ParticleState):
         self.state = state
-        self.sums = ti.field(ti.f64, len(KEYS))  # f64 whatever the run's precision
+        self.sums = ti.field(SUM, len(KEYS))
 
     @ti.kernel
     def _reduce(self):

@@ -20,7 +20,7 @@ from .initial import lattice_box
 from .sph import eos
 from .sph.kernel import SUPPORT, dw, dw_bar, lattice_sum_table, w, w_bar
 from .sph.neighbors import CellGrid
-from .state import LIQUID, ParticleState
+from .state import LIQUID, SUM, ParticleState
 
 
 @ti.data_oriented
@@ -70,10 +70,9 @@ class Solver:
         # the power sum_i m_i F_i . u_i of each force at the last outer step (the energy budget
         # of the diagnostics): the CSF and the viscous force at its start (the terms add to
         # these in their outer pass), the pressure pass (pressure and dissipation) at its end
-        # (sums over every particle: f64 accumulators whatever the run's precision)
-        self.power_csf = ti.field(ti.f64, ())
-        self.power_viscous = ti.field(ti.f64, ())
-        self.power_pressure = ti.field(ti.f64, ())
+        self.power_csf = ti.field(SUM, ())
+        self.power_viscous = ti.field(SUM, ())
+        self.power_pressure = ti.field(SUM, ())
 
     def term(self, option: str) -> terms.Term | None:
         """The selected term of config key ``option`` (None where that option selects none)."""

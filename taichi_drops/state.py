@@ -12,6 +12,9 @@ import taichi as ti
 
 from . import runtime
 
+# sums over every particle (totals, fragment sums, force powers, net forces) accumulate in
+# f64 at either precision: at --fp 32 a sum of 10^5 terms would lose 4-5 digits
+SUM = ti.f64
 LIQUID = 1  # phase flag; it doubles as the colour function c_i (1 liquid, 0 gas)
 GAS = 0
 

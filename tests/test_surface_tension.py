@@ -10,20 +10,25 @@ from taichi_drops.sph.surface_tension import colour_to_distance_table
 from taichi_drops.state import LIQUID, ParticleState
 
 
-def _lattice_drop(resolution=20, **over):
-    """The drop on its lattice at rest, sorted and density re-initialised: (cfg, state, solver)."""
+def _lattice_drop(resolution=20, inside_out=False, **over):
+    """The drop on its lattice at rest, sorted and density re-initialised: (cfg, state, solver).
+    ``inside_out``: the phases swapped, a gas disc of R 0.5 in liquid (a bubble)."""
     cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution, **over)
-    return (cfg, *_sorted_state(cfg, initial.particles(cfg)))
-
-
-def _sorted_state(cfg, arrays):
-    """State and solver of ``arrays``, sorted and density re-initialised."""
-    st = ParticleState(len(arrays["x"]))
-    st.load(arrays)
+    a = initial.particles(cfg)
+    if inside_out:
+        a = {k: np.array(v) for k, v in a.items()}
+        was_liquid = a["phase"] == LIQUID
+        rho_gas = a["rho0"][~was_liquid][0]
+        a["phase"] = np.where(was_liquid, 0, LIQUID).astype(np.int32)
+        a["tag"] = a["phase"].copy()
+        a["rho0"] = np.where(was_liquid, rho_gas, 1.0)
+        a["rho"], a["m"], a["p"] = a["rho0"].copy(), a["rho0"] * cfg.dx**2, np.zeros(len(a["m"]))
+    st = ParticleState(len(a["x"]))
+    st.load(a)
     sol = Solver(cfg, st)
     sol.grid.rebuild()
     sol.density_reinit(1)
-    return st, sol
+    return cfg, st, sol
 
 
 def _offsets(cfg, s):
@@ -77,23 +82,6 @@ def test_wider_curvature_support_halves_the_curvature_scatter(resolution):
     assert f20 == pytest.approx(1.0, rel=0.05)
 
 
-def _lattice_bubble(resolution=20):
-    """The lattice drop turned inside out: a gas disc of R 0.5 in liquid, frozen (cfg, snapshot,
-    offsets from the centre)."""
-    cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=resolution)
-    a = {k: np.array(v) for k, v in initial.particles(cfg).items()}
-    was_liquid = a["phase"] == LIQUID
-    rho_gas = a["rho0"][~was_liquid][0]
-    a["phase"] = np.where(was_liquid, 0, LIQUID).astype(np.int32)
-    a["tag"] = a["phase"].copy()
-    a["rho0"] = np.where(was_liquid, rho_gas, 1.0)
-    a["rho"], a["m"], a["p"] = a["rho0"].copy(), a["rho0"] * cfg.dx**2, np.zeros(len(a["m"]))
-    st, sol = _sorted_state(cfg, a)
-    sol.update_outer_forces()
-    s = st.snapshot()
-    return cfg, s, _offsets(cfg, s)
-
-
 @pytest.mark.slow
 def test_concave_interface_bubble_curvature_and_pull():
     # The film of a spreading sheet joins its thick centre through concave faces, where the
@@ -101,7 +89,7 @@ def test_concave_interface_bubble_curvature_and_pull():
     # sees positive. Bubble of R 0.5 at 20/D: liquid-side kappa -2.16 (std 0.69) against
     # exact -2 (the drop: +1.97, std 0.44); the liquid is pulled towards the bubble's centre
     # by 1.035 of 2 pi sigma (the drop: 0.958).
-    cfg, s, d = _lattice_bubble(20)
+    cfg, s, d = _frozen(20, inside_out=True)
     r = np.linalg.norm(d, axis=1)
     valid = np.linalg.norm(s["n"], axis=1) > 0
     liq = valid & (s["phase"] == LIQUID)

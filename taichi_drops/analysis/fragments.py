@@ -17,7 +17,7 @@ import taichi as ti
 
 from ..sph.kernel import SUPPORT
 from ..sph.neighbors import CellGrid, min_image
-from ..state import GAS, LIQUID, ParticleState
+from ..state import GAS, LIQUID, SUM, ParticleState
 
 NSUM = 10  # count, mass, area, m dx, m dy, m ux, m uy, m |u|^2, mass of drop 1, of drop 2
 
@@ -53,7 +53,7 @@ class FragmentLabeler:
         self.grid = grid
         self.link = float(link)
         self.changed = ti.field(ti.i32, ())
-        self.sums = ti.Vector.field(NSUM, ti.f64, state.capacity)  # f64 at --fp 32 too
+        self.sums = ti.Vector.field(NSUM, SUM, state.capacity)
         self.gap_p = ti.field(float, ())
         self.gap_n = ti.field(ti.i32, ())
 

@@ -5,6 +5,7 @@ import taichi as ti
 
 from ..config import Config
 from ..sph import surface_tension
+from ..state import SUM
 from . import OUTER, Term, register
 
 
@@ -46,7 +47,7 @@ class CSF(Term):
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
-        self.net = ti.field(ti.f64, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
+        self.net = ti.field(SUM, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
 
     def before_outer(self) -> None:
         self.colour_gradient()
