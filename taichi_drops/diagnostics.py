@@ -31,29 +31,24 @@ class Totals:
 
     def __init__(self, state: ParticleState):
         self.state = state
-        self.sums = ti.field(SUM, len(KEYS))
+        self.sums = ti.Vector.field(len(KEYS), SUM, ())  # 0-d: reduced in each thread
 
     @ti.kernel
     def _reduce(self):
         P = ti.static(self.state.P)
-        for k in ti.static(range(len(KEYS))):
-            self.sums[k] = 0.0
+        self.sums[None] = ti.Vector.zero(SUM, ti.static(len(KEYS)))
         for i in range(self.state.n_active[None]):
-            mom = P[i].m * P[i].u
-            self.sums[0] += mom[0]
-            self.sums[1] += mom[1]
-            self.sums[2] += 0.5 * P[i].m * P[i].u.norm_sqr()
+            m = P[i].m
+            ke = 0.5 * m * P[i].u.norm_sqr()
+            v = ti.Vector([m * P[i].u[0], m * P[i].u[1], ke, 0.0, m, 0.0, 0.0,
+                           P[i].gmag * m / P[i].rho])
             if P[i].phase == LIQUID:
-                self.sums[3] += P[i].m
-                self.sums[5] += P[i].m / P[i].rho
-                self.sums[6] += P[i].m * P[i].u.norm_sqr() * 0.5
-            else:
-                self.sums[4] += P[i].m
-            self.sums[7] += P[i].gmag * P[i].m / P[i].rho
+                v[3], v[4], v[5], v[6] = m, 0.0, m / P[i].rho, ke
+            self.sums[None] += ti.cast(v, SUM)
 
     def __call__(self) -> dict[str, float]:
         self._reduce()
-        return {k: float(v) for k, v in zip(KEYS, self.sums.to_numpy(), strict=True)}
+        return {k: float(v) for k, v in zip(KEYS, self.sums[None], strict=True)}
 
 
 class Diagnostics:

@@ -47,7 +47,9 @@ class CSF(Term):
         table = surface_tension.colour_to_distance_table()
         self.c2d = ti.field(float, len(table))
         self.c2d.from_numpy(table.astype(self.c2d.to_numpy().dtype))
-        self.net = ti.field(SUM, 3)  # sum m f (x, y), sum m |G| (net CSF force removal)
+        # sum m f (x, y), sum m |G| (net CSF force removal); 0-d, so that Taichi reduces it
+        # in each thread (a 1-d field's entries are global atomics: 3-5 x slower a call)
+        self.net = ti.Vector.field(3, SUM, ())
 
     def before_outer(self) -> None:
         self.colour_gradient()
@@ -181,16 +183,14 @@ class CSF(Term):
         drop of unequal parents drifts at 0.034 U). The viscous term conserves momentum pairwise,
         so sum m_i f_i is the CSF's net force F; particle i takes -F m_i |G_i| / sum m |G|."""
         P = ti.static(self.s.state.P)
-        for k in range(3):
-            self.net[k] = 0.0
+        self.net[None] = ti.Vector.zero(SUM, 3)
         for i in range(self.s.state.n_active[None]):
-            self.net[0] += P[i].m * P[i].f[0]
-            self.net[1] += P[i].m * P[i].f[1]
-            self.net[2] += P[i].m * P[i].gmag
+            self.net[None] += ti.cast(P[i].m * ti.Vector([P[i].f[0], P[i].f[1], P[i].gmag]),
+                                      SUM)
         for i in range(self.s.state.n_active[None]):
-            if self.net[2] > 0.0:
-                df = ti.cast(P[i].gmag / self.net[2] * ti.Vector([self.net[0], self.net[1]]),
-                             float)
+            net = self.net[None]
+            if net[2] > 0.0:
+                df = ti.cast(P[i].gmag / net[2] * ti.Vector([net[0], net[1]]), float)
                 P[i].f -= df
                 self.s.power_csf[None] -= P[i].m * df.dot(P[i].u)
 
