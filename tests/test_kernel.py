@@ -36,6 +36,9 @@ def test_neighbour_search_detects_a_wrong_radius(blocks):
     # the brute-force comparison can fail: a grid built for too small an h misses pairs
     assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, blocks=blocks) == 0
     assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, bound=False, blocks=blocks) > 0
+    # the drift margin is skin h0 for every particle, coarse or fine (plus the rounding to
+    # whole cells): drifting 30 times it loses pairs
+    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, drift=30.0, blocks=blocks) > 0
 
 
 def test_uniform_grid_search_after_drift_across_the_box():

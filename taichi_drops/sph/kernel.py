@@ -18,25 +18,15 @@ SUPPORT = 2.0  # kernel support radius in units of h
 @ti.func
 def _shape(s):
     """Eq. (12) without its factor 1/(3 pi h^2): the polynomial at s = r/h."""
-    v = 0.0
-    if s < 1.0:
-        v = s * s * s - 6.0 * s + 6.0
-    elif s < 2.0:
-        t = 2.0 - s
-        v = t * t * t
-    return v
+    t = ti.max(2.0 - s, 0.0)  # both arms, then a select: no branch per pair
+    return ti.select(s < 1.0, s * s * s - 6.0 * s + 6.0, t * t * t)
 
 
 @ti.func
 def _slope(s):
     """d/ds of :func:`_shape`."""
-    g = 0.0
-    if s < 1.0:
-        g = 3.0 * s * s - 6.0
-    elif s < 2.0:
-        t = 2.0 - s
-        g = -3.0 * t * t
-    return g
+    t = ti.max(2.0 - s, 0.0)
+    return ti.select(s < 1.0, 3.0 * s * s - 6.0, -3.0 * t * t)
 
 
 @ti.func

@@ -3,11 +3,12 @@
 Every rebuild sorts the particle records by cell (whole records move, so neighbours sit close in
 memory) and stores each cell's range. A pair (i, j) interacts when r < 2 max(h_i, h_j). Cells
 are half a support of the finest particles wide (support = 2 h_cell (1 + skin)). Particle i
-scans the cells within 2 hr_i (1 + skin), where hr_i >= h_i bounds the smoothing length of
-every particle that can reach i (with adaptive resolution h varies smoothly in space, so the
+scans the cells within 2 (hr_i + skin h_cell), where hr_i >= h_i bounds the smoothing length
+of every particle that can reach i (with adaptive resolution h varies smoothly in space, so the
 bound is local: asr.py sets it; at uniform resolution hr = h and the scan is 5 x 5 cells).
 A row of cells is one contiguous range of records (except where it wraps around the periodic
-box). Partners are found even after each particle drifts by up to skin * h since the rebuild.
+box). Partners are found even after each particle drifts by up to skin * h_cell since the
+rebuild (a time step's drift is bounded in the finest h: the speed limit).
 
 With adaptive resolution the coarse gas particles reach over many rows of the fine cells, and a
 row costs a few cache misses whatever it holds (the paper's two-drop box at D/40: 520,000 rows
@@ -165,9 +166,19 @@ class CellGrid:
         return a0, a1, b0, b1
 
     @ti.func
-    def reach_cells(self, i, scale: ti.template()):
-        """Cells to scan each way (x, y) for pairs with r < 2 scale max(h_i, h_j)."""
-        reach = SUPPORT * scale * ti.max(self.state.P[i].h, self.state.P[i].hr) * (1.0 + self.skin)
+    def reach_cells(self, i, scale: ti.template(), absolute: ti.template() = False):
+        """Cells to scan each way (x, y) for pairs with r < 2 scale max(h_i, h_j).
+
+        The margin for the drift since the rebuild is skin times the support of i, or with
+        ``absolute`` of the finest particles: a record drifts by at most cfl_outer h_min per
+        outer step (speed limit), whatever its own h, so a coarse particle's margin need not
+        grow with its h. The scans take the absolute margin (on the paper's two-drop box the
+        coarsest gas, h = 10.7 h_min, then scans 0.72 of the area); the interface flag keeps
+        the relative one."""
+        hb = ti.max(self.state.P[i].h, self.state.P[i].hr)
+        reach = SUPPORT * scale * hb * (1.0 + self.skin)
+        if ti.static(absolute):
+            reach = SUPPORT * (scale * hb + self.skin * self.h_cell)
         kx = ti.cast(ti.ceil(reach / self.cell_size[0] - 1e-6), ti.i32)
         ky = ti.cast(ti.ceil(reach / self.cell_size[1] - 1e-6), ti.i32)
         return ti.min(kx, (self.nx - 1) // 2), ti.min(ky, (self.ny - 1) // 2)
@@ -326,7 +337,7 @@ class CellGrid:
         wrap = ti.floor(xi / self.box)  # periods drifted out of the box since the rebuild
         cx, cy = self.cell_xy(xi - self.box * wrap)
         if ti.static(self.variable_h):
-            kx, ky = self.reach_cells(i, scale)
+            kx, ky = self.reach_cells(i, scale, True)
             if ti.static(self.blocks):
                 if ky >= BLOCK_SCAN:
                     self._scan_blocks(i, scale, task, ret, cx, cy, kx, ky, wrap)

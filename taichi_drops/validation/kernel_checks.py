@@ -76,8 +76,10 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     resolution makes them), so cells of h0 must be scanned to each particle's reach bound hr
     (``spread=0``: uniform h, the grid's compile-time scan). ``bound=False`` sets hr = h (no
     bound on the neighbours' h): the comparison must then fail. After the rebuild every
-    particle drifts by up to ``drift`` times the skin margin, across the box edges too
-    (positions are wrapped at rebuild only). ``blocks``: the block ordering adaptive
+    particle drifts by up to ``drift`` times skin h0, across the box edges too (positions are
+    wrapped at rebuild only): the drift of a time step is bounded in the finest h, whatever a
+    particle's own h (the speed limit; measured on the paper's two-drop box over t = 0-1: at
+    most 0.144 h_min, and 0.0013 h of the coarse gas). ``blocks``: the block ordering adaptive
     resolution uses (neighbors.py; False: row-major cells, as refined thin liquid alone).
     """
     rng = np.random.default_rng(seed)
@@ -93,7 +95,7 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     grid.rebuild()
     snap = st.snapshot(("x", "h", "pid"))
     ang = rng.random(n) * 2.0 * np.pi
-    step = drift * skin * snap["h"] * rng.random(n)
+    step = drift * skin * h0 * rng.random(n)
     xs = snap["x"] + step[:, None] * np.stack([np.cos(ang), np.sin(ang)], 1)
     hs, pid = snap["h"], snap["pid"].astype(np.int64)
     d = xs[:, None, :] - xs[None, :, :]
