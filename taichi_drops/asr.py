@@ -43,6 +43,7 @@ NONE, SPLIT, MERGE, DEAD, DONE = 0, 1, 2, 3, 4  # values of the record's ``flag`
 # thin liquid: the levels halve the mass exactly, so a merge threshold between 0.5 and 1 (the
 # gas's gamma_m = 0.5 would miss an exact half) and the split threshold gamma_s suit any level
 LIQUID_GAMMA_M = 0.7
+IFACE_CHUNK = 32  # interface points per bounding box in the distance search
 THIN_HYSTERESIS = 1.3  # merge back only where the liquid is this much thicker than needed
 THIN_CONE_COS = 0.9  # cosine of the half-angle of the cone across the liquid (25 degrees)
 # gas with more than this share of liquid (by volume) round it is enclosed (a bubble of a few
@@ -90,6 +91,10 @@ class Adapter:
         cap = state.capacity
         self.iface = ti.Vector.field(2, float, cap)
         self.n_iface = ti.field(ti.i32, ())
+        # bounding box of each run of IFACE_CHUNK interface points: the distance search skips
+        # every run whose box is farther than the nearest point found (the same minimum)
+        self.chunk_lo = ti.Vector.field(2, float, cap // IFACE_CHUNK + 1)
+        self.chunk_hi = ti.Vector.field(2, float, cap // IFACE_CHUNK + 1)
         self.partner = ti.field(ti.i32, cap)
         self.sep = ti.Vector.field(2, float, cap)
         self.counts = ti.field(ti.i32, 4)  # splits wanted, splits done, merges, live records
@@ -126,6 +131,37 @@ class Adapter:
             if P[i].phase == LIQUID and self.grid.other_phase_near(i, 1.0):
                 k = ti.atomic_add(self.n_iface[None], 1)
                 self.iface[k] = P[i].x
+        n = self.n_iface[None]
+        for c in range((n + IFACE_CHUNK - 1) // IFACE_CHUNK):
+            lo = self.iface[c * IFACE_CHUNK]
+            hi = lo
+            for k in range(c * IFACE_CHUNK + 1, ti.min((c + 1) * IFACE_CHUNK, n)):
+                lo = ti.min(lo, self.iface[k])
+                hi = ti.max(hi, self.iface[k])
+            self.chunk_lo[c] = lo
+            self.chunk_hi[c] = hi
+
+    @ti.func
+    def _nearest_interface(self, x):
+        """Squared distance from x to the nearest interface point (periodic box): first the
+        first point of every run, then the points of the runs whose bounding box is nearer
+        than the best so far (a lower bound per axis: the nearest image of the box's centre,
+        less its half width). Exactly the minimum over all points, at a fraction of them."""
+        n = self.n_iface[None]
+        nc = (n + IFACE_CHUNK - 1) // IFACE_CHUNK
+        d2 = 1e30
+        for c in range(nc):
+            s = min_image(x - self.iface[c * IFACE_CHUNK], self.grid.box)
+            d2 = ti.min(d2, s.dot(s))
+        for c in range(nc):
+            half = 0.5 * (self.chunk_hi[c] - self.chunk_lo[c])
+            off = min_image(x - 0.5 * (self.chunk_hi[c] + self.chunk_lo[c]), self.grid.box)
+            gap = ti.max(ti.abs(off) - half, 0.0)
+            if gap.dot(gap) < d2:
+                for k in range(c * IFACE_CHUNK + 1, ti.min((c + 1) * IFACE_CHUNK, n)):
+                    s = min_image(x - self.iface[k], self.grid.box)
+                    d2 = ti.min(d2, s.dot(s))
+        return d2
 
     @ti.kernel
     def _distance_and_bands(self):
@@ -137,11 +173,7 @@ class Adapter:
             d = 0.0
             if P[i].phase == GAS:
                 if ti.static(self.gas_bands):
-                    d2 = big
-                    for k in range(self.n_iface[None]):
-                        s = min_image(P[i].x - self.iface[k], self.grid.box)
-                        d2 = ti.min(d2, s.dot(s))
-                    d = ti.sqrt(d2)
+                    d = ti.sqrt(ti.min(big, self._nearest_interface(P[i].x)))
                 ds = self.band_spacing(d)
                 P[i].mr = self.rho_g * ds * ds
                 P[i].h = self.ramp_h(d)
