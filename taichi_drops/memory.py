@@ -28,15 +28,10 @@ def particles(cfg: Config) -> int:
     return nx * ny
 
 
-LIST_BYTES = 4 * (96 + 1)  # the neighbour list's slots and count per record (verlet.SLOTS)
-
-
-def needed(n: int, fp: int = 64, headroom: float = 1.5, listed: bool = False) -> int:
-    """Bytes for a pool of ``n`` particles with ``headroom`` spare capacity (``listed``: with
-    the variable-h path's neighbour list)."""
+def needed(n: int, fp: int = 64, headroom: float = 1.5) -> int:
+    """Bytes for a pool of ``n`` particles with ``headroom`` spare capacity."""
     record = REAL_FIELDS * fp // 8 + INT_FIELDS * 4
-    slot = 2 * record + EXTRA + (LIST_BYTES if listed else 0)
-    return BASE + math.ceil(n * headroom) * slot + n * (record + EXTRA)
+    return BASE + math.ceil(n * headroom) * (2 * record + EXTRA) + n * (record + EXTRA)
 
 
 def available() -> int:
@@ -60,11 +55,11 @@ def available() -> int:
     return int(avail) if math.isfinite(avail) else 2**62
 
 
-def check(n: int, fp: int, max_memory_gib: float | None, what: str, headroom: float = 1.5,
-          listed: bool = False) -> None:
+def check(n: int, fp: int, max_memory_gib: float | None, what: str, headroom: float = 1.5
+          ) -> None:
     """Refuse (ConfigError, one line) a run whose estimate exceeds the memory available, or
     ``max_memory_gib`` when given (the user's override of the machine's figure)."""
-    need = needed(n, fp, headroom, listed)
+    need = needed(n, fp, headroom)
     limit = available() if max_memory_gib is None else max_memory_gib * 2**30
     if need > limit:
         src = "available" if max_memory_gib is None else "allowed by --max-memory"
@@ -75,6 +70,5 @@ def check(n: int, fp: int, max_memory_gib: float | None, what: str, headroom: fl
 
 def check_cfg(cfg: Config, fp: int, max_memory_gib: float | None) -> None:
     check(particles(cfg), fp, max_memory_gib, "resolution/box",
-          1.5 if cfg.asr else 1.25,
-          (cfg.asr or cfg.thin_levels > 0) and cfg.neighbour_list == "auto")
+          1.5 if cfg.asr else 1.25)
 

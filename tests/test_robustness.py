@@ -230,11 +230,6 @@ def test_memory_estimate_counts_the_particle_record():
     ints = sum(1 for t in members if t == ti.i32)
     reals = sum(getattr(t, "n", 1) for t in members if t != ti.i32)
     assert (reals, ints) == (memory.REAL_FIELDS, memory.INT_FIELDS)
-    from taichi_drops.sph import verlet
-
-    assert memory.LIST_BYTES == 4 * (verlet.SLOTS + 1)  # the variable-h path's list
-    assert memory.needed(10**5, 64, 1.5, True) - memory.needed(10**5, 64, 1.5) == \
-        150_000 * memory.LIST_BYTES
 
 
 def test_memory_estimate_errs_high_but_not_absurdly():

@@ -26,14 +26,13 @@ from .neighbors import CellGrid
 
 IMAGE_SHIFT = 27  # bits of the record index; the periodic image (3 x 3 codes) above them
 INDEX_MASK = (1 << IMAGE_SHIFT) - 1
-SLOTS = 96  # partners kept per record (the paper's two-drop box: at most 42 through t = 0.25)
 
 
 @ti.data_oriented
 class NeighbourList:
     """Partners of every record within the support plus the drift margin, ``slots`` each."""
 
-    def __init__(self, state: ParticleState, grid: CellGrid, slots: int = SLOTS):
+    def __init__(self, state: ParticleState, grid: CellGrid, slots: int = 96):
         if state.capacity > INDEX_MASK:
             raise ValueError(f"neighbour list: capacity {state.capacity} exceeds {INDEX_MASK}")
         self.state = state
