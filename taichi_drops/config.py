@@ -87,10 +87,6 @@ class Config:
                            "binds, and momentum drift 1e-2 against 7e-6 at We 53)",
                            choices=("phases", "mean"))
     skin: float = _f(0.2, "neighbour-cell margin as a fraction of the support 2h", 0.0, 1.0)
-    neighbour_list: str = _f("auto", "Verlet list of each outer step for the acoustic passes: "
-                             "auto (with variable h, where the coarse gas scans many cell "
-                             "rows) or off (the cell scan at every pass; the same sums to "
-                             "the bit)", choices=("auto", "off"))
     shift: float = _f(0.1, "position-shift coefficient: dr = -shift h^2 sum V_j grad W (0: off)",
                       0.0, 2.0)
     shift_interface: str = _f("tangential", "position shift of interface particles: full, "

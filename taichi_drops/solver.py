@@ -20,7 +20,6 @@ from .initial import lattice_box
 from .sph import eos
 from .sph.kernel import SUPPORT, dw, dw_bar, lattice_sum_table, w, w_bar
 from .sph.neighbors import CellGrid
-from .sph.verlet import NeighbourList
 from .state import LIQUID, SUM, ParticleState
 
 
@@ -42,11 +41,6 @@ class Solver:
         self.h = float(cfg.h)
         self.grid = CellGrid(state, lattice_box(cfg), cfg.h, cfg.skin,
                              variable_h=not self.uniform_h, blocks=cfg.asr)
-        # the acoustic passes' pairs: a list of each outer step where h varies, else the scan
-        self.nlist = None
-        if not self.uniform_h and cfg.neighbour_list == "auto":
-            self.nlist = NeighbourList(state, self.grid)
-        self.pairs = self.nlist if self.nlist is not None else self.grid
         self.c = cfg.c_sound
         # the physical inputs that follow We, x and Delta are runtime values (sigma, mu_L,
         # mu_G), so a run of new inputs on the same particle layout reuses the compiled kernels
@@ -168,7 +162,7 @@ class Solver:
                 if P[i].near:  # curvature smoothing reaches 2 curvature_support h
                     self.grid.for_each_within(i, self.hs, self._t_outer, acc)
                 else:
-                    self.pairs.for_each(i, self._t_outer, acc)
+                    self.grid.for_each(i, self._t_outer, acc)
             P[i].f = ti.Vector([0.0, 0.0])
             for t in ti.static(self.outer_terms):
                 t.outer_finish(i, acc)
@@ -211,7 +205,7 @@ class Solver:
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
             a = ti.Vector([0.0, 0.0])
-            self.pairs.for_each(i, self._t_pressure, a)
+            self.grid.for_each(i, self._t_pressure, a)
             P[i].a = a / P[i].rho
 
     @ti.kernel
@@ -244,7 +238,7 @@ class Solver:
         """
         for i in range(self.state.n_active[None]):
             s = ti.Vector.zero(float, ti.static(self.width["rate"]))
-            self.pairs.for_each(i, self._t_drho, s)
+            self.grid.for_each(i, self._t_drho, s)
             for t in ti.static(self.rate_terms):
                 t.rate_finish(i, s, shift_coeff)
         for i in range(self.state.n_active[None]):
@@ -308,8 +302,6 @@ class Solver:
         """The outer level of a step: neighbour grid, density, outer forces (viscosity, surface
         tension), then the step statistics that set the time step."""
         self.grid.rebuild()
-        if self.nlist is not None:
-            self.nlist.build()
         self.density_reinit(self.density.mode)
         self.update_outer_forces()
         return self.step_stats()

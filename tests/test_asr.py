@@ -79,27 +79,6 @@ def test_neighbour_sets_complete_with_variable_h():
     assert s["h"].max() > 1.4 * s["h"].min()  # the check did see variable h
 
 
-def test_neighbour_list_run_matches_the_cell_scan():
-    # an ASR collision (impact at t = 0.2) with the acoustic passes on the Verlet list against
-    # the cell scan at every pass: the same partners (the kernel test), summed in the scan's
-    # order except for records that changed cell, so the states agree to round-off
-    out = {}
-    for nl in ("off", "auto"):
-        cfg = config.make(case="collision", we=30.0, box=(8.0, 5.0), resolution=10, asr=True,
-                          neighbour_list=nl)
-        sim = Simulation(cfg)
-        sim.run(1e9, max_steps=30)
-        s = sim.snapshot()
-        out[nl] = {k: s[k][np.argsort(s["pid"])] for k in ("x", "u", "rho", "m")}
-        if nl == "auto":
-            nlist = sim.solver.nlist
-            assert nlist is not None and nlist.overflow[None] == 0
-            assert 20 < nlist.most[None] <= nlist.slots
-    assert out["off"]["m"].shape == out["auto"]["m"].shape
-    for k, tol in (("x", 1e-12), ("u", 1e-11), ("rho", 1e-12), ("m", 0.0)):
-        assert np.abs(out["off"][k] - out["auto"][k]).max() <= tol, k
-
-
 @pytest.mark.slow
 @pytest.mark.optimised
 def test_translation_with_asr_matches_uniform():

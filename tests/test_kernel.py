@@ -41,17 +41,6 @@ def test_neighbour_search_detects_a_wrong_radius(blocks):
     assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, drift=30.0, blocks=blocks) > 0
 
 
-@pytest.mark.parametrize("blocks", [True, False])
-def test_neighbour_list_holds_the_pairs_through_its_margin(blocks):
-    # the Verlet list of the variable-h path, built before the drift: the brute-force pairs
-    # while two records close in by less than its margin 2 skin h0 (each drifting up to 0.9
-    # skin h0), and pairs lost at three times that, where the cell scan still finds them all
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, blocks=blocks, verlet=True) == 0
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, blocks=blocks, drift=3.0) == 0
-    assert kernel_checks.neighbour_mismatch(n=500, h0=0.03, blocks=blocks, drift=3.0,
-                                            verlet=True) > 0
-
-
 def test_uniform_grid_search_after_drift_across_the_box():
     # uniform h: the compile-time scan; partners, images and interface flags after every
     # particle has drifted (up to the skin margin) since the rebuild, across the edges too

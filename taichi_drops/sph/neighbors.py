@@ -234,7 +234,7 @@ class CellGrid:
 
     @ti.func
     def _scan_row(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
-                  cx, cy, kx, oy, wrap, extra: ti.template() = 0.0):
+                  cx, cy, kx, oy, wrap):
         """The pairs of i in row cy + oy, columns cx - kx ... cx + kx.
 
         Positions are wrapped at rebuild and drift continuously after, so a record's image is
@@ -265,14 +265,12 @@ class CellGrid:
                 reach = SUPPORT * scale * self.h_cell  # uniform h: j's record is read for x alone
                 if ti.static(self.variable_h):
                     reach = SUPPORT * scale * ti.max(hi, P[j].h)
-                if ti.static(extra != 0.0):
-                    reach += extra
                 if r2 < reach * reach:  # the square root only for partners
                     task(i, j, d, ti.sqrt(r2), ret)
 
     @ti.func
     def _scan_range(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
-                    lo, hi_, img, extra: ti.template()):
+                    lo, hi_, img):
         """The pairs of i among records lo ... hi_ - 1 seen through the periodic image img
         (variable h)."""
         P = ti.static(self.state.P)
@@ -282,14 +280,12 @@ class CellGrid:
             d = (xi - P[j].x) - img
             r2 = d.dot(d)
             reach = SUPPORT * scale * ti.max(hi, P[j].h)
-            if ti.static(extra != 0.0):
-                reach += extra
             if r2 < reach * reach:
                 task(i, j, d, ti.sqrt(r2), ret)
 
     @ti.func
     def _scan_x(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(), cx, kx,
-                y, by, ky_, wrap, whole: ti.template(), extra: ti.template()):
+                y, by, ky_, wrap, whole: ti.template()):
         """Columns cx - kx ... cx + kx in the block ordering, cut at the periodic seam: of row
         y, one range per block the row crosses, or (``whole``) of block row by, one range of
         whole blocks."""
@@ -307,19 +303,19 @@ class CellGrid:
                 lo = self.start[self.rank(xw, y)]
                 hi_ = self.start[self.rank(last, y) + 1]
             img = self.box * (ti.Vector([kx_, ky_]) + wrap)
-            self._scan_range(i, scale, task, ret, lo, hi_, img, extra)
+            self._scan_range(i, scale, task, ret, lo, hi_, img)
             xx += last - xw + 1
 
     @ti.func
     def _scan_row_in_blocks(self, i, scale: ti.template(), task: ti.template(),
-                            ret: ti.template(), cx, cy, kx, oy, wrap, extra: ti.template()):
+                            ret: ti.template(), cx, cy, kx, oy, wrap):
         """Row cy + oy, columns cx - kx ... cx + kx, in the block ordering."""
         y, ky_ = self._wrap_cell(cy + oy, self.ny)
-        self._scan_x(i, scale, task, ret, cx, kx, y, 0, ky_, wrap, False, extra)
+        self._scan_x(i, scale, task, ret, cx, kx, y, 0, ky_, wrap, False)
 
     @ti.func
     def _scan_blocks(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
-                     cx, cy, kx, ky, wrap, extra: ti.template()):
+                     cx, cy, kx, ky, wrap):
         """Every block that holds a cell of the window (cx +- kx, cy +- ky): one contiguous
         range per row of blocks (and per side of the periodic seam). A superset of the window;
         a record met twice comes through two images, at most one of them in reach (the window
@@ -330,15 +326,13 @@ class CellGrid:
             yw, ky_ = self._wrap_cell(yy, self.ny)
             by = yw // BLOCK
             ylast = ti.min(ti.min(by * BLOCK + BLOCK, self.ny) - 1, yw + yend - yy)
-            self._scan_x(i, scale, task, ret, cx, kx, yw, by, ky_, wrap, True, extra)
+            self._scan_x(i, scale, task, ret, cx, kx, yw, by, ky_, wrap, True)
             yy += ylast - yw + 1
 
     @ti.func
-    def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template(),
-                        extra: ti.template() = 0.0):
-        """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j) + extra; ``scale``
-        and ``extra`` are compile-time constants (extra > 0 only right after a rebuild, when
-        no record has drifted: the neighbour list's margin, :mod:`.verlet`)."""
+    def for_each_within(self, i, scale: ti.template(), task: ti.template(), ret: ti.template()):
+        """As :meth:`for_each` for the pairs with r < 2 scale max(h_i, h_j); ``scale`` is a
+        compile-time constant."""
         xi = self.state.P[i].x
         wrap = ti.floor(xi / self.box)  # periods drifted out of the box since the rebuild
         cx, cy = self.cell_xy(xi - self.box * wrap)
@@ -346,15 +340,14 @@ class CellGrid:
             kx, ky = self.reach_cells(i, scale, True)
             if ti.static(self.blocks):
                 if ky >= BLOCK_SCAN:
-                    self._scan_blocks(i, scale, task, ret, cx, cy, kx, ky, wrap, extra)
+                    self._scan_blocks(i, scale, task, ret, cx, cy, kx, ky, wrap)
                 else:
                     for oy in range(-ky, ky + 1):
-                        self._scan_row_in_blocks(i, scale, task, ret, cx, cy, kx, oy, wrap,
-                                                 extra)
+                        self._scan_row_in_blocks(i, scale, task, ret, cx, cy, kx, oy, wrap)
             else:
                 for oy in range(-ky, ky + 1):
-                    self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap, extra)
+                    self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap)
         else:
             kx, ky = ti.static(self.static_reach(scale))
             for oy in ti.static(range(-ky, ky + 1)):
-                self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap, extra)
+                self._scan_row(i, scale, task, ret, cx, cy, kx, oy, wrap)

@@ -67,7 +67,7 @@ class Density(Term):
                 again = again and P[i].hr <= self.h_uniform_bound * self.s.h
             if again:
                 s = 0.0
-                self.s.pairs.for_each(i, self._t_reinit, s)
+                self.s.grid.for_each(i, self._t_reinit, s)
                 ratio = P[i].h / ti.sqrt(P[i].m / P[i].rho0)
                 P[i].rho = P[i].rho0 * s / sigma0(self.s.s0, ratio)
 

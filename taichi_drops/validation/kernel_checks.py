@@ -10,7 +10,6 @@ import taichi as ti
 
 from ..sph.kernel import dw_bar, lattice_sum, w, w_np
 from ..sph.neighbors import CellGrid
-from ..sph.verlet import NeighbourList
 from ..state import ParticleState
 from . import Result
 
@@ -47,12 +46,8 @@ def _antisym(xs: ti.types.ndarray(), hs: ti.types.ndarray()) -> float:
 
 @ti.data_oriented
 class _Counter:
-    """Partner count and pid sum of every record through ``pairs`` (the grid, or a neighbour
-    list built on it), and the grid's interface flag."""
-
-    def __init__(self, state, grid, pairs=None):
+    def __init__(self, state, grid):
         self.state, self.grid = state, grid
-        self.pairs = grid if pairs is None else pairs
         self.cnt = ti.field(ti.i32, state.capacity)
         self.ids = ti.field(ti.i64, state.capacity)
         self.near = ti.field(ti.i32, state.capacity)
@@ -65,7 +60,7 @@ class _Counter:
     def count(self):
         for i in range(self.state.n_active[None]):
             acc = ti.Vector([0, 0], ti.i64)
-            self.pairs.for_each(i, self._t, acc)
+            self.grid.for_each(i, self._t, acc)
             self.cnt[i] = ti.cast(acc[0], ti.i32)
             self.ids[i] = acc[1]
             self.near[i] = self.grid.other_phase_near(i, 1.0)
@@ -73,7 +68,7 @@ class _Counter:
 
 def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: int = 1,
                        bound: bool = True, spread: float = 3.0, drift: float = 0.9,
-                       blocks: bool = True, verlet: bool = False) -> int:
+                       blocks: bool = True) -> int:
     """Particles whose cell-search partners differ from brute force (count or ids), or that
     have another phase within 2 max(h_i, h_j) without the interface flag.
 
@@ -86,9 +81,6 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     particle's own h (the speed limit; measured on the paper's two-drop box over t = 0-1: at
     most 0.144 h_min, and 0.0013 h of the coarse gas). ``blocks``: the block ordering adaptive
     resolution uses (neighbors.py; False: row-major cells, as refined thin liquid alone).
-    ``verlet``: the partners come from a :class:`NeighbourList` built before the drift, which
-    holds while no pair closes in by more than its margin 2 skin h0 (two records each drifting
-    up to skin h0 toward each other).
     """
     rng = np.random.default_rng(seed)
     skin = 0.1
@@ -112,16 +104,9 @@ def neighbour_mismatch(n: int = 3000, box=(2.0, 1.5), h0: float = 0.03, seed: in
     hr = hs.copy()
     if bound:  # the largest h within 2 h_j (1 + skin) of each particle
         hr = np.where(r < 2.0 * (1.0 + skin) * hs[None, :], hs[None, :], 0.0).max(1)
-    ph0 = st.snapshot(("phase",))["phase"]
-    nlist = None
-    if verlet:  # built at the rebuild's positions (with the bound), as a run builds it
-        st.load(dict(x=snap["x"], h=hs, hr=hr, pid=pid.astype(np.int32), m=np.ones(n),
-                     rho=np.ones(n), rho0=np.ones(n), phase=ph0))
-        nlist = NeighbourList(st, grid)
-        nlist.build()
     st.load(dict(x=xs, h=hs, hr=hr, pid=pid.astype(np.int32), m=np.ones(n), rho=np.ones(n),
-                 rho0=np.ones(n), phase=ph0))  # keeps the order
-    c = _Counter(st, grid, nlist)
+                 rho0=np.ones(n), phase=st.snapshot(("phase",))["phase"]))  # keeps the order
+    c = _Counter(st, grid)
     c.count()
     hit = r < 2.0 * np.maximum(hs[:, None], hs[None, :])
     cnt_bf = hit.sum(1)
