@@ -228,3 +228,24 @@ def test_the_corrected_liquid_divergence_is_exact_for_a_linear_flow_at_the_surfa
         surface = np.linalg.norm(d[liq], axis=1) > 0.5 - 3 * cfg.dx
     assert np.abs(rates["corrected"]).max() < 2e-3
     assert np.abs(rates["plain"][surface]).max() > 0.1  # the plain sum's error at the surface
+
+
+def test_the_liquid_divergence_needs_a_better_conditioned_set_than_the_curvature():
+    """kernel.corrected_divergence accepts M where det M > cond (tr M)^2. The density term asks
+    for 0.1 (eigenvalue ratio 1/8), the curvature for 0.025 (1/38); every lattice set but one
+    row reads 0.21-0.25, so only disordered, nearly one-row sets fall to the zero divergence."""
+    import taichi as ti
+
+    from taichi_drops.sph.kernel import corrected_divergence
+    from taichi_drops.terms import density
+
+    @ti.kernel
+    def ok(m_nn: float, cond: float) -> ti.i32:
+        # N = grad u for u = (x, y) (divergence 2) seen through M = diag(1, m_nn)
+        t = ti.Vector([1.0, 0.0, 0.0, m_nn, 1.0, 0.0, 0.0, m_nn])
+        div, valid = corrected_divergence(t, cond)
+        return ti.cast(valid and ti.abs(div - 2.0) < 1e-12, ti.i32)
+
+    assert density.LIQUID_DIVERGENCE_CONDITION == 0.1
+    assert ok(1.0 / 20, 0.025) == 1 and ok(1.0 / 20, 0.1) == 0  # ratio 0.045
+    assert ok(1.0 / 6, 0.1) == 1 and ok(1.0 / 50, 0.025) == 0  # ratios 0.122 and 0.019

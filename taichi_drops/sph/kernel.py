@@ -87,14 +87,17 @@ def gradient_terms(fi, fj, d, grad, Vj):
 
 
 @ti.func
-def corrected_divergence(t):
+def corrected_divergence(t, cond=0.025):
     """(tr(N M^-1), valid) from the sums of :func:`gradient_terms`: the divergence of f, valid
-    where M is far from singular (det M > 0.025 (tr M)^2; a one-sided or one-row neighbour set
-    is not)."""
+    where M is far from singular (det M > cond (tr M)^2; a one-sided or one-row neighbour set
+    is not). For a symmetric M, det / tr^2 = l1 l2 / (l1 + l2)^2: 0.025 admits eigenvalue
+    ratios down to 1/38, 0.1 down to 1/8. On a square lattice at h = 1.3 dx every neighbour set
+    but one row reads 0.21-0.25 (the full support 0.25, a flat surface row 0.24, a film two rows
+    thick 0.225, a lone particle on a flat surface 0.215); one row reads 0."""
     trm = t[4] + t[7]
     det = t[4] * t[7] - t[5] * t[6]
     out = 0.0
-    ok = trm > 0.0 and det > 0.025 * trm * trm
+    ok = trm > 0.0 and det > cond * trm * trm
     if ok:
         out = (t[0] * t[7] - t[1] * t[6] - t[2] * t[5] + t[3] * t[4]) / det
     return out, ok

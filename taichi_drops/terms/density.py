@@ -8,6 +8,12 @@ from ..sph.kernel import corrected_divergence, gradient_terms, sigma0
 from ..state import LIQUID
 from . import OUTER, Term, register
 
+# the corrected liquid divergence needs det M > 0.1 (tr M)^2 (kernel.corrected_divergence):
+# at the curvature's 0.025 the draft We 53 x 0.8 run with csf_curvature = pair blew up at
+# t = 7.92 (single liquid particles shed near the drops, 4-6 liquid neighbours, compressed to
+# 1.17-1.31 rho_0); at 0.1 the same run settles (docs/validation.md, 2026-12-22)
+LIQUID_DIVERGENCE_CONDITION = 0.1
+
 
 @register
 @ti.data_oriented
@@ -99,9 +105,10 @@ class Density(Term):
         if ti.static(self.corrected):
             if P[i].phase == LIQUID:
                 # where M is nearly singular (a chain one particle thick, whose strain
-                # across is not resolved) the divergence is 0, the incompressible limit
+                # across is not resolved, or a disordered set with an eigenvalue ratio under
+                # 1/8) the divergence is 0, the incompressible limit
                 t = ti.Vector([ret[self.k + k] for k in ti.static(range(8))])
-                div, _ = corrected_divergence(t)
+                div, _ = corrected_divergence(t, LIQUID_DIVERGENCE_CONDITION)
                 P[i].drho -= P[i].rho * div
 
     @ti.func
