@@ -176,9 +176,11 @@ class CellGrid:
         coarsest gas, h = 10.7 h_min, then scans 0.72 of the area); the interface flag keeps
         the relative one."""
         hb = ti.max(self.state.P[i].h, self.state.P[i].hr)
-        reach = SUPPORT * scale * hb * (1.0 + self.skin)
+        reach = 0.0
         if ti.static(absolute):
             reach = SUPPORT * (scale * hb + self.skin * self.h_cell)
+        else:
+            reach = SUPPORT * scale * hb * (1.0 + self.skin)
         kx = ti.cast(ti.ceil(reach / self.cell_size[0] - 1e-6), ti.i32)
         ky = ti.cast(ti.ceil(reach / self.cell_size[1] - 1e-6), ti.i32)
         return ti.min(kx, (self.nx - 1) // 2), ti.min(ky, (self.ny - 1) // 2)
