@@ -73,6 +73,7 @@ class OutcomeAnalysis:
             ke_liquid=tot["ke_liquid"], ke=tot["ke"],
             surface_energy=self.cfg.sigma * tot["interface_length"],
             **{f"power_{k}": v for k, v in sim.solver.powers().items()},
+            **{f"work_{k}": v for k, v in sim.solver.works().items()},
             deformation=tr.deformation,
             mass_error_liquid=abs(tot["mass_liquid"] - t0["mass_liquid"]) / t0["mass_liquid"],
             mass_error_gas=abs(tot["mass_gas"] - t0["mass_gas"]) / t0["mass_gas"],
@@ -167,15 +168,20 @@ class CollisionRun:
         return float(np.max(film)) if film else None
 
     def energy_budget(self) -> dict[str, float]:
-        """Work of each force over the run (trapezoid of the rows' powers in time) and the
-        kinetic and surface energies' changes, in rho_L U^2 D^2: the kinetic energy changes by
-        the works' sum; a conservative CSF's work is minus the surface energy's change."""
+        """Work of each force over the run and the kinetic and surface energies' changes, in
+        rho_L U^2 D^2: the kinetic energy changes by the works' sum (to rounding, but for the
+        adaptation's merges and splits); a conservative CSF's work is minus the surface
+        energy's change. The works are the solver's, summed in every kick; rows of runs before
+        2026-12-22 lack them, and the trapezoid of their sampled powers stands in."""
         rows = [r for r in self.rows if "power_csf" in r]  # (rows of older runs lack them)
         if not rows:
             return {}
-        t = [r["t"] for r in rows]
-        out = {f"work_{k}": work(t, [r[f"power_{k}"] for r in rows])
-               for k in ("csf", "viscous", "pressure")}
+        keys = ("csf", "viscous", "pressure")
+        if all(f"work_{k}" in r for r in (rows[0], rows[-1]) for k in keys):
+            out = {f"work_{k}": rows[-1][f"work_{k}"] - rows[0][f"work_{k}"] for k in keys}
+        else:
+            t = [r["t"] for r in rows]
+            out = {f"work_{k}": work(t, [r[f"power_{k}"] for r in rows]) for k in keys}
         out["ke_change"] = rows[-1]["ke"] - rows[0]["ke"]
         out["surface_energy_change"] = rows[-1]["surface_energy"] - rows[0]["surface_energy"]
         return out

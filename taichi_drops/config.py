@@ -151,8 +151,11 @@ class Config:
                             "(kappa_i times the colour-gradient sum, eq. 16) or pair (each "
                             "cross-phase pair term times (kappa_i + kappa_j)/2, the curvature "
                             "where the pair's interface element sits; at rest a sheet 2 "
-                            "spacings thick pulls 0.95 of 2 sigma against 0.50)",
-                            choices=("particle", "pair"))
+                            "spacings thick pulls 0.95 of 2 sigma against 0.50) or pair-normal "
+                            "(the pair sum's component along the particle's own colour-gradient "
+                            "sum, without the tangential part pair's sum has where the curvature "
+                            "varies along the surface)",
+                            choices=("particle", "pair", "pair-normal"))
     csf_net_force: str = _f("remove", "net CSF force: remove it (spread over interface "
                             "particles by m |grad c|) or keep it; zero in the continuum, not in "
                             "the discrete sum where the curvature varies (unequal drops: "

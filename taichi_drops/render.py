@@ -333,7 +333,7 @@ def render_run(run, fields: Sequence[str], out: Path, fps: int = 10, size=(960, 
 def energy_figure(diag: dict[str, np.ndarray], out: Path, title: str = "", dpi: int = 100
                   ) -> Path:
     """The run's energy budget from its diagnostics: the kinetic and surface energies over
-    time, and beside them each force's work since the start (the time integral of its power),
+    time, and beside them each force's work since the start,
     with the kinetic energy's change that the works add up to and minus the surface energy's
     change that a conservative CSF's work follows."""
     import matplotlib
@@ -345,7 +345,11 @@ def energy_figure(diag: dict[str, np.ndarray], out: Path, title: str = "", dpi: 
 
     t = np.asarray(diag["t"], dtype=float)
     ke, se = np.asarray(diag["ke"]), np.asarray(diag["surface_energy"])
-    cum = {k: cumulative_work(t, diag[f"power_{k}"]) for k in ("csf", "viscous", "pressure")}
+    keys = ("csf", "viscous", "pressure")
+    if all(f"work_{k}" in diag for k in keys):  # the solver's, summed in every kick
+        cum = {k: np.asarray(diag[f"work_{k}"]) - diag[f"work_{k}"][0] for k in keys}
+    else:  # runs before 2026-12-22: the sampled powers' trapezoid
+        cum = {k: cumulative_work(t, diag[f"power_{k}"]) for k in keys}
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4), layout="constrained")
     a.plot(t, ke, label="kinetic")
     a.plot(t, se, label="surface (sigma x sum |grad c| V)")

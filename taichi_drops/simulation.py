@@ -74,6 +74,7 @@ class Simulation:
             self.last = dict(meta["last"])
             self._pending = dict(meta["callbacks"])
             self.wall_callbacks = dict(meta.get("wall_callbacks", {}))
+            self.solver.set_works(meta.get("work", {}))  # (older checkpoints lack it: 0)
         # where the time goes (summary.json "timings"): building the run, the first outer step
         # of this process (it compiles the step's kernels) and each callback's share of wall
         self.wall_setup = time.perf_counter() - t_setup
@@ -95,6 +96,7 @@ class Simulation:
         self.cfg = cfg
         self.state.load(arrays)
         self.solver.set_inputs(cfg)
+        self.solver.set_works({})
         if self.adapter is not None:
             self.adapter.cfg = cfg
             if cfg.asr:
@@ -136,7 +138,7 @@ class Simulation:
         states = dict(self._pending)
         states.update({c.name: c.state_dict() for c in callbacks})
         meta = dict(clock=clock, asr_totals=self.asr_totals, last=self.last,
-                    wall_callbacks=self.wall_callbacks,
+                    wall_callbacks=self.wall_callbacks, work=self.solver.works(),
                     capacity=self.state.capacity, next_pid=int(self.state.next_pid[None]),
                     callbacks=states)
         return self.snapshot(), meta
@@ -283,7 +285,9 @@ class Simulation:
         """Re-allocate the pool with room for ``capacity`` records, keeping every particle;
         the solver, totals and adapter are rebuilt for the new fields."""
         self.state = self.state.grown(capacity)
+        works = self.solver.works()
         self._build()
+        self.solver.set_works(works)
         self.asr_totals["grown"] += 1
 
     def snapshot(self, keys: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:

@@ -73,6 +73,13 @@ class Solver:
         self.power_csf = ti.field(SUM, ())
         self.power_viscous = ti.field(SUM, ())
         self.power_pressure = ti.field(SUM, ())
+        # the work of each force since the start, (csf, viscous, pressure) [rho_L U^2 D^2],
+        # summed in every kick: sum_i m_i dt F_i . (u_i + u_i')/2 is the kick's kinetic energy
+        # change to rounding, so the three miss the kinetic energy's change only where
+        # something other than a force changes a velocity (a merge, a relaxation's damping)
+        self.work = ti.Vector.field(3, SUM, ())
+        self.csf = self.term("surface_tension")
+        self.has_csf = self.csf is not None
 
     def term(self, option: str) -> terms.Term | None:
         """The selected term of config key ``option`` (None where that option selects none)."""
@@ -210,9 +217,16 @@ class Solver:
 
     @ti.kernel
     def kick_drift(self, dt: float):
-        """u += dt (a + f); x += dt/2 u."""
+        """u += dt (a + f); x += dt/2 u; the kick's work of the pressure pass and of the outer
+        forces at the kick's mean velocity (exact: their sum is the kinetic energy's change)."""
         P = ti.static(self.state.P)
         for i in range(self.state.n_active[None]):
+            um = P[i].u + 0.5 * dt * (P[i].a + P[i].f)
+            w_csf = 0.0
+            if ti.static(self.has_csf):
+                w_csf = dt * self.csf.fs[i].dot(um)
+            self.work[None] += ti.cast(P[i].m * ti.Vector([
+                w_csf, dt * P[i].f.dot(um) - w_csf, dt * P[i].a.dot(um)]), SUM)
             P[i].u += dt * (P[i].a + P[i].f)
             P[i].x += 0.5 * dt * P[i].u
 
@@ -316,3 +330,14 @@ class Solver:
         for k in range(n):
             # 4. the position shift rides on the last acoustic step's density-rate pass
             self.acoustic_step(dt, self.shift_c if k == n - 1 else 0.0)
+
+    WORK = ("csf", "viscous", "pressure")
+
+    def works(self) -> dict[str, float]:
+        """Each force's work since the start (:attr:`work`); ``pressure`` is the pressure
+        pass's (pressure and numerical dissipation)."""
+        w = self.work[None]
+        return {k: float(w[i]) for i, k in enumerate(self.WORK)}
+
+    def set_works(self, works: dict[str, float]) -> None:
+        self.work[None] = [float(works.get(k, 0.0)) for k in self.WORK]

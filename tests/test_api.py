@@ -19,16 +19,17 @@ def test_run_open_and_render(tmp_path):
 
 
 def test_energy_budget_adds_up_through_the_impact(tmp_path):
-    """summary.json's energy budget: the forces' works (the diagnostics rows' powers,
-    integrated) add up to the kinetic energy's change, through contact and merging. Measured
-    at 10/D to t = 1 (the stretching preset): -0.0197 against -0.0202, 0.25 % of the
-    starting kinetic energy (0.196); tolerance 2 %."""
+    """summary.json's energy budget: the forces' works (the solver's, summed in every kick)
+    add up to the kinetic energy's change, through contact and merging. Measured at 10/D to
+    t = 1 (the stretching preset, no adaptation): 9e-16 of the starting kinetic energy (0.195);
+    tolerance 1e-9 (the diagnostics rows' sampled powers, integrated, missed it by 0.25 %
+    before 2026-12-22)."""
     run = td.run("stretching", out=tmp_path / "e", resolution=10, t_end=1.0, threads=2,
                  picture=False)
     eb = run.summary["energy_budget"]
     works = eb["work_csf"] + eb["work_viscous"] + eb["work_pressure"]
     ke0 = float(run.diagnostics["ke"][0])
-    assert abs(works - eb["ke_change"]) < 0.02 * ke0, (works, eb)
+    assert abs(works - eb["ke_change"]) < 1e-9 * ke0, (works, eb)
     assert eb["work_viscous"] < 0.0 and eb["ke_change"] < 0.0
     from taichi_drops import cli
 

@@ -19,8 +19,10 @@ def test_mode2_period_and_sigma0_control():
     assert abs(period.rel_error) < 0.05
     control = res[-1]
     assert "control" in control.quantity and control.passed, control.note
-    # the energy budget adds up: the forces' work over T/4 is the kinetic energy's change
-    # within 10 % of the starting kinetic energy (measured 4 %)
+    # the energy budget adds up: the forces' work over T/4 (summed in every kick) is the
+    # kinetic energy's change within 1e-6 of the starting kinetic energy (measured 2e-15; the
+    # powers sampled every 0.02 before 2026-12-22 missed it by 5 %, 14 % with csf_curvature =
+    # pair)
     budget = next(r for r in res if r.quantity.startswith("energy budget"))
     assert budget.passed, (budget.measured, budget.tolerance, budget.note)
 

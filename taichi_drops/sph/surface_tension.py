@@ -106,6 +106,23 @@ def pair_curvature(kappa_i, kappa_j, j_valid):
     return out
 
 
+@ti.func
+def along(s_kappa, s):
+    """csf_curvature = pair-normal: the pair-curvature sum's component along the plain sum s,
+    (s_kappa . s) s / |s|^2, the particle's own CSF direction with the pairs' curvature. The
+    pair sum itself has a tangential part where the curvature varies along the surface:
+    with kappa_ij = kappa_i + (kappa_j - kappa_i)/2 it gains (1/2) sum (kappa_j - kappa_i)
+    (c_j - c_i) grad W, a one-sided gradient of kappa along the surface, which a uniform sigma
+    does not exert. Measured at rest (csf_pull, 80 per D): circle of 8 spacings 0.955 of
+    2 sigma (pair 0.963, particle 0.948); stadium 2 spacings thick 0.62 (pair 0.95, particle
+    0.50): most of the pair form's pull at a thin tip is that tangential part."""
+    out = ti.Vector([0.0, 0.0])
+    q = s.norm_sqr()
+    if q > 0.0:
+        out = s_kappa.dot(s) / q * s
+    return out
+
+
 def colour_to_distance_table(n: int = 257) -> np.ndarray:
     """t(c): signed distance (in units of h, positive inside the liquid) at which the Shepard-
     smoothed colour of a planar interface equals c, on c = linspace(0, 1, n)."""

@@ -40,7 +40,10 @@ class CSF(Term):
         self.smooth = bool(cfg.curvature_smoothing)
         self.hu_adams = cfg.st_weight == "hu-adams"
         self.mapping = bool(cfg.curvature_mapping)
-        self.pair_kappa = cfg.csf_curvature == "pair"
+        self.pair_kappa = cfg.csf_curvature in ("pair", "pair-normal")
+        self.pair_normal = cfg.csf_curvature == "pair-normal"
+        if self.pair_normal:
+            self.slots = 6  # and the plain colour-gradient sum x, y
         self.corrected = cfg.curvature_operator == "corrected"
         self.faces = cfg.curvature_faces == "same-face"
         self.net_fix = cfg.csf_net_force == "remove"
@@ -50,6 +53,9 @@ class CSF(Term):
         # sum m f (x, y), sum m |G| (net CSF force removal); 0-d, so that Taichi reduces it
         # in each thread (a 1-d field's entries are global atomics: 3-5 x slower a call)
         self.net = ti.Vector.field(3, SUM, ())
+        # the CSF's share of f for the outer step (the kicks' work of each force): scratch,
+        # written after the step's sort, so it needs no place in the particle record
+        self.fs = ti.Vector.field(2, float, solver.state.capacity)
 
     def before_outer(self) -> None:
         self.colour_gradient()
@@ -147,11 +153,15 @@ class CSF(Term):
             g = surface_tension.force_pair(
                 self.s.vol(i), self.s.vol(j), ti.cast(P[i].phase, float),
                 ti.cast(P[j].phase, float), P[i].rho, P[j].rho, grad, self.hu_adams)
+            gk = g
             if ti.static(self.pair_kappa):  # the curvature pass's values, before smoothing
-                g *= surface_tension.pair_curvature(P[i].kappa, P[j].kappa,
-                                                    P[j].n.norm_sqr() > 0.0)
-            ret[self.k] += g[0]
-            ret[self.k + 1] += g[1]
+                gk = g * surface_tension.pair_curvature(P[i].kappa, P[j].kappa,
+                                                        P[j].n.norm_sqr() > 0.0)
+            ret[self.k] += gk[0]
+            ret[self.k + 1] += gk[1]
+            if ti.static(self.pair_normal):
+                ret[self.k + 4] += g[0]
+                ret[self.k + 5] += g[1]
 
     @ti.func
     def outer_finish(self, i, ret: ti.template()):
@@ -167,8 +177,11 @@ class CSF(Term):
         scale = kappa
         if ti.static(self.pair_kappa):
             scale = 1.0  # the pair terms carry their curvature
-        P[i].f = self.s.inputs[0] * scale / self.s.vol(i) * ti.Vector([ret[self.k],
-                                                                        ret[self.k + 1]])
+        s = ti.Vector([ret[self.k], ret[self.k + 1]])
+        if ti.static(self.pair_normal):
+            s = surface_tension.along(s, ti.Vector([ret[self.k + 4], ret[self.k + 5]]))
+        P[i].f = self.s.inputs[0] * scale / self.s.vol(i) * s
+        self.fs[i] = P[i].f
         self.s.power_csf[None] += P[i].m * P[i].f.dot(P[i].u)
 
     @ti.func
@@ -192,5 +205,6 @@ class CSF(Term):
             if net[2] > 0.0:
                 df = ti.cast(P[i].gmag / net[2] * ti.Vector([net[0], net[1]]), float)
                 P[i].f -= df
+                self.fs[i] -= df
                 self.s.power_csf[None] -= P[i].m * df.dot(P[i].u)
 

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .. import config, diagnostics
+from .. import config
 from ..initial import lattice_box
 from ..simulation import Simulation
 from . import Result, check
@@ -29,7 +29,7 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
            sample: float = 0.02, budget: dict[str, list[float]] | None = None,
            **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
     """Anisotropy of the drop every ``sample`` to ``t_end``; ``budget`` (a dict) gains, at the
-    same times, the kinetic energy and the power of each force (:meth:`Solver.powers`)."""
+    same times, the kinetic energy and each force's work since the start (:meth:`Solver.works`)."""
     st = "csf" if sigma > 0 else "none"
     cfg = config.make(case="drop", we=1.0 / sigma if sigma > 0 else 1.0, surface_tension=st,
                       re=overrides.pop("re", 1000.0), box=overrides.pop("box", (3.0, 3.0)),
@@ -42,21 +42,25 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
         sim.run(t)
         a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
         if budget is not None:
-            for k, v in dict(ke=sim.totals()["ke"], **sim.solver.powers()).items():
+            tot = sim.totals()
+            for k, v in dict(ke=tot["ke"], area=tot["area_liquid"],
+                             **sim.solver.works()).items():
                 budget.setdefault(k, []).append(v)
     return ts, np.array(a), sim
 
 
 def energy_budget(ts: np.ndarray, budget: dict[str, list[float]], t_end: float
                   ) -> tuple[float, dict[str, float]]:
-    """The kinetic energy's change over [0, t_end] and the work of each force (trapezoid over
-    the samples; the first sample precedes any step, so its powers are 0 and it is left out)."""
-    s = (ts > 0.0) & (ts <= t_end + 1e-9)
+    """The kinetic energy's change over [0, t_end] and the work of each force over it (the
+    differences of the cumulative works; the first sample precedes any step). Until
+    2026-12-22 the work was the trapezoid of the powers sampled every 0.02, and that missed
+    the kinetic energy's change by 5-14 % of KE_0 from sampling alone: the CSF's power
+    fluctuates from one outer step to the next by 8-20 times its mean."""
+    s = np.nonzero(ts <= t_end + 1e-9)[0]
+    k0, k1 = int(s[0]), int(s[-1])
     ke = np.asarray(budget["ke"])
-    work = {k: diagnostics.work(ts[s], np.asarray(budget[k])[s])
-            for k in ("csf", "viscous", "pressure")}
-    k0 = int(np.argmax(s))
-    return float(ke[s][-1] - ke[k0]), work
+    work = {k: float(budget[k][k1] - budget[k][k0]) for k in ("csf", "viscous", "pressure")}
+    return float(ke[k1] - ke[k0]), work
 
 
 def fit(ts: np.ndarray, a: np.ndarray) -> tuple[float, float, int]:
@@ -103,15 +107,19 @@ def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
         out.append(Result("oscillation", "decay rate / (4 nu/R^2) (reported; goal within 2x)",
                           beta / beta_visc, 1.0, math.inf, goal=1.0, extra=extra))
     # the energy budget over the first quarter period, where the kinetic energy of the
-    # starting flow goes into the surface: the powers must add up to the kinetic energy's
-    # change (a check of the budget), and a conservative CSF would do all of that work less
-    # the physical dissipation (reported)
+    # starting flow goes into the surface: the works must add up to the kinetic energy's
+    # change (a check of the accounting: the solver sums them in every kick, so only a change
+    # of velocity outside the forces can open it; 1e-6 KE_0), and a conservative CSF would do
+    # all of that work less the physical dissipation (reported). That ratio is not the CSF's
+    # energy consistency: the lattice start's surface layer relaxes, and the kinetic energy
+    # rises to 1.5-1.9 KE_0 by t = 0.18 (20/D, every curvature form) before the pressure
+    # pass's dissipation takes it out (docs/validation.md, 2026-12-22, tenth session)
     dke, work = energy_budget(ts, budget, T / 4)
-    ke0 = float(budget["ke"][int(np.argmax(ts > 0.0))])
+    ke0 = float(budget["ke"][0])
     note = ", ".join(f"W_{k} {v:+.3g}" for k, v in work.items()) + f"; KE {ke0:.3g}"
     out.append(Result("oscillation", "energy budget: work of the forces against the kinetic "
                       "energy's change over T/4, error / KE", sum(work.values()) - dke, 0.0,
-                      0.1 * ke0, note=note, extra=dict(dke=dke, ke0=ke0, **work)))
+                      1e-6 * ke0, note=note, extra=dict(dke=dke, ke0=ke0, **work)))
     out.append(Result("oscillation", "CSF work over T/4 / kinetic energy's change (reported; "
                       "goal 1)", work["csf"] / dke if dke else math.nan, 1.0, math.inf,
                       goal=0.1, note=note))
