@@ -117,7 +117,9 @@ class Config:
                                 "kernel-gradient correction over liquid neighbours: exact for a "
                                 "linear velocity where the support is cut by the interface, so a "
                                 "stretched film that thins reads no expansion and takes no "
-                                "spurious tension)", choices=("plain", "corrected"))
+                                "spurious tension) or corrected-interface (corrected on the "
+                                "interface particles only, plain in the bulk)",
+                                choices=("plain", "corrected", "corrected-interface"))
     density_relaxation: str = _f("same-phase", "Riemann pressure relaxation in the continuity "
                                  "equation: all pairs (SPHinXsys), same-phase pairs, or none",
                                  choices=("all", "same-phase", "none"))

@@ -33,3 +33,13 @@ def test_pair_curvature_gives_a_thin_sheet_its_pull_at_rest():
     assert default[0]["pull_ratio"] < 0.6, default[0]
     assert abs(pair[0]["pull_ratio"] - 1.0) < 0.10, pair[0]
     assert abs(pair[1]["pull_ratio"] - 1.0) < 0.10, pair[1]
+
+
+def test_pair_normal_keeps_a_round_body_s_pull_and_loses_most_of_the_thin_tip_s():
+    # csf_curvature = pair-normal: the pair sum's component along the particle's own colour-
+    # gradient sum. Measured: circle of 8 spacings 0.955 of 2 sigma (pair 0.963); the stadium 2
+    # spacings thick 0.62 (pair 0.95, particle 0.50): most of the pair form's pull at a thin
+    # tip is its tangential part
+    rows = csf_pull.measure([("stadium", 1), ("circle", 8)], csf_curvature="pair-normal")
+    assert abs(rows[1]["pull_ratio"] - 1.0) < 0.10, rows[1]
+    assert 0.55 < rows[0]["pull_ratio"] < 0.75, rows[0]

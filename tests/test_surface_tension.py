@@ -202,15 +202,16 @@ def test_a_flat_sheet_thinner_than_the_support_has_no_curvature_with_same_face(a
 @pytest.mark.parametrize("divergence", [0.0, 0.2])
 def test_the_corrected_liquid_divergence_is_exact_for_a_linear_flow_at_the_surface(divergence):
     """u = eps (x, -y) + (div/2) (x, y) over the frozen drop: the first-order corrected sum
-    (liquid_divergence = corrected) gives d rho/dt = -rho div at every liquid particle, the
-    cut-off surface rows included, to 2e-3 of eps (what is left is the Riemann term of the gas
+    (liquid_divergence = corrected; corrected-interface on the interface particles only)
+    gives d rho/dt = -rho div at every liquid particle, the cut-off surface rows included, to
+    2e-3 of eps (what is left is the Riemann term of the gas
     neighbours, weighted by the gas impedance share Z_G / (Z_L + Z_G) = 1.2e-3; measured
     6.4e-4 and 1.2e-3); the plain SPH sum reads the stretching along the surface and misses the
     compression across (the spurious tension of a stretched film; measured error up to 0.27 and
     0.52 eps)."""
     eps = 0.3
     rates = {}
-    for mode in ("plain", "corrected"):
+    for mode in ("plain", "corrected", "corrected-interface"):
         cfg = config.make(case="drop", we=10, re=1000, box=(3.0, 3.0), resolution=20,
                           liquid_divergence=mode, density_relaxation="none")
         arrays = initial.particles(cfg)
@@ -226,8 +227,13 @@ def test_the_corrected_liquid_divergence_is_exact_for_a_linear_flow_at_the_surfa
         liq = s["phase"] == LIQUID
         rates[mode] = (s["drho"][liq] / s["rho"][liq] + divergence) / eps
         surface = np.linalg.norm(d[liq], axis=1) > 0.5 - 3 * cfg.dx
+        near = s["near"][liq] != 0
     assert np.abs(rates["corrected"]).max() < 2e-3
     assert np.abs(rates["plain"][surface]).max() > 0.1  # the plain sum's error at the surface
+    # corrected-interface: the corrected sum on the interface particles, the plain in the bulk
+    assert near.sum() > 0 and (~near).sum() > 0
+    assert np.abs(rates["corrected-interface"][near]).max() < 2e-3
+    assert np.array_equal(rates["corrected-interface"][~near], rates["plain"][~near])
 
 
 def test_the_liquid_divergence_needs_a_better_conditioned_set_than_the_curvature():

@@ -26,7 +26,7 @@ class Density(Term):
     option = "density"
     choices = ("continuity", "reinit", "reinit-gas", "reinit-fine-gas", "auto")
     keys = ("density", "liquid_divergence", "density_relaxation", "c_sound")
-    fields = ("x", "h", "hr", "u", "rho", "rho0", "p", "m", "phase", "drho")
+    fields = ("x", "h", "hr", "u", "rho", "rho0", "p", "m", "phase", "near", "drho")
     level = OUTER  # re-initialisation; the continuity sum is acoustic
     passes = ("rate",)
 
@@ -50,7 +50,8 @@ class Density(Term):
         self.mode = {"continuity": 0, "reinit": 1, "reinit-gas": 2, "reinit-fine-gas": 3}[density]
         self.h_uniform_bound = 1.0 + 1e-9
         self.relax = {"none": 0, "same-phase": 1, "all": 2}[cfg.density_relaxation]
-        self.corrected = cfg.liquid_divergence == "corrected"
+        self.corrected = cfg.liquid_divergence in ("corrected", "corrected-interface")
+        self.interface_only = cfg.liquid_divergence == "corrected-interface"
         self.slots = 8 if self.corrected else 0
 
     # --- outer level: re-initialisation ---------------------------------------------------
@@ -79,6 +80,16 @@ class Density(Term):
 
     # --- acoustic level: continuity -------------------------------------------------------
     @ti.func
+    def takes_corrected(self, i):
+        """Liquid particle i takes the corrected divergence (corrected-interface: only where
+        it is an interface particle, another phase within the surface passes' reach)."""
+        P = ti.static(self.s.state.P)
+        out = P[i].phase == LIQUID
+        if ti.static(self.interface_only):
+            out = out and P[i].near != 0
+        return out
+
+    @ti.func
     def rate_pair(self, i, j, d, r, dwr, grad, Vj, same, ret: ti.template()):
         """ret[0] += d rho_i/dt of the pair (:func:`continuity.rate_pair`); with the corrected
         liquid divergence its own slots take the sums N, M of :func:`gradient_terms`."""
@@ -88,7 +99,7 @@ class Density(Term):
             # the liquid's own velocity term with the first-order correction: exact for a
             # linear u where the interface cuts the support, so a stretched film that thins
             # reads no expansion (the gas sees the liquid through the Riemann u*: no cut)
-            if same and P[i].phase == LIQUID:
+            if same and self.takes_corrected(i):
                 plain = False
                 t = gradient_terms(P[i].u, P[j].u, d, grad, Vj)
                 for k in ti.static(range(8)):
@@ -103,7 +114,7 @@ class Density(Term):
         P = ti.static(self.s.state.P)
         P[i].drho = ret[0]
         if ti.static(self.corrected):
-            if P[i].phase == LIQUID:
+            if self.takes_corrected(i):
                 # where M is nearly singular (a chain one particle thick, whose strain
                 # across is not resolved, or a disordered set with an eigenvalue ratio under
                 # 1/8) the divergence is 0, the incompressible limit
