@@ -25,6 +25,10 @@ def test_mode2_period_and_sigma0_control():
     # pair)
     budget = next(r for r in res if r.quantity.startswith("energy budget"))
     assert budget.passed, (budget.measured, budget.tolerance, budget.note)
+    # from a relaxed drop the CSF does the work of the surface: 0.967 of the kinetic energy's
+    # change over T/4 (the rest is dissipation; 0.47 from the lattice start, docs/validation.md)
+    csf = next(r for r in res if r.quantity.startswith("CSF work"))
+    assert csf.measured > 0.85, (csf.measured, csf.note)
 
 
 def test_oscillation_fit_recovers_a_known_signal():

@@ -15,10 +15,12 @@ import numpy as np
 from .. import config
 from ..initial import lattice_box
 from ..simulation import Simulation
+from ..state import LIQUID
 from . import Result, check
-from .common import anisotropy
+from .common import anisotropy, liquid_centroid, radial
 
 R = 0.5
+RELAX = 1.5  # the damped relaxation before the mode-2 velocity of the energy row (as Laplace's)
 
 
 def period_theory(sigma: float, rho_gas: float) -> float:
@@ -27,24 +29,43 @@ def period_theory(sigma: float, rho_gas: float) -> float:
 
 def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
            sample: float = 0.02, budget: dict[str, list[float]] | None = None,
-           **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
+           relax: float = 0.0, **overrides) -> tuple[np.ndarray, np.ndarray, Simulation]:
     """Anisotropy of the drop every ``sample`` to ``t_end``; ``budget`` (a dict) gains, at the
-    same times, the kinetic energy and each force's work since the start (:meth:`Solver.works`)."""
+    same times, the kinetic energy and each force's work since the start (:meth:`Solver.works`).
+
+    relax > 0: the drop starts at rest and relaxes, its velocities halved every ``sample``
+    (the Laplace check's damped start), for ``relax``; then the mode-2 velocity is imposed on
+    the liquid and the times count from there. Without it the lattice start's surface layer
+    relaxes while the drop oscillates."""
     st = "csf" if sigma > 0 else "none"
     cfg = config.make(case="drop", we=1.0 / sigma if sigma > 0 else 1.0, surface_tension=st,
                       re=overrides.pop("re", 1000.0), box=overrides.pop("box", (3.0, 3.0)),
-                      resolution=resolution, mode2=amplitude, t_end=t_end, **overrides)
+                      resolution=resolution, mode2=0.0 if relax > 0 else amplitude,
+                      t_end=t_end + relax, **overrides)
     sim = Simulation(cfg)
     box = lattice_box(cfg)
+    if relax > 0:
+        for t in np.arange(sample, relax + 1e-9, sample):
+            sim.run(t)
+            sim.state.scale_velocity(0.5)
+        s = sim.snapshot()
+        liq = s["phase"] == LIQUID
+        rel, _ = radial(s, box, liquid_centroid(s, box))
+        rel = rel[liq]
+        s["u"] = np.zeros_like(s["u"])
+        s["u"][liq] = amplitude * np.stack([rel[:, 0], -rel[:, 1]], axis=1)
+        sim.state.load(s)
+    t0 = sim.t
     ts = np.arange(0.0, t_end + 1e-9, sample)
     a = []
+    w0 = sim.solver.works()
     for t in ts:
-        sim.run(t)
+        sim.run(t0 + t)
         a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
         if budget is not None:
             tot = sim.totals()
-            for k, v in dict(ke=tot["ke"], area=tot["area_liquid"],
-                             **sim.solver.works()).items():
+            w = {k: v - w0[k] for k, v in sim.solver.works().items()}
+            for k, v in dict(ke=tot["ke"], area=tot["area_liquid"], **w).items():
                 budget.setdefault(k, []).append(v)
     return ts, np.array(a), sim
 
@@ -109,20 +130,28 @@ def run(sigma: float = 0.1, resolution: int = 20, periods: float = 3.0,
     # the energy budget over the first quarter period, where the kinetic energy of the
     # starting flow goes into the surface: the works must add up to the kinetic energy's
     # change (a check of the accounting: the solver sums them in every kick, so only a change
-    # of velocity outside the forces can open it; 1e-6 KE_0), and a conservative CSF would do
-    # all of that work less the physical dissipation (reported). That ratio is not the CSF's
-    # energy consistency: the lattice start's surface layer relaxes, and the kinetic energy
-    # rises to 1.5-1.9 KE_0 by t = 0.18 (20/D, every curvature form) before the pressure
-    # pass's dissipation takes it out (docs/validation.md, 2026-12-22, tenth session)
+    # of velocity outside the forces can open it; 1e-6 KE_0)
     dke, work = energy_budget(ts, budget, T / 4)
     ke0 = float(budget["ke"][0])
     note = ", ".join(f"W_{k} {v:+.3g}" for k, v in work.items()) + f"; KE {ke0:.3g}"
     out.append(Result("oscillation", "energy budget: work of the forces against the kinetic "
                       "energy's change over T/4, error / KE", sum(work.values()) - dke, 0.0,
                       1e-6 * ke0, note=note, extra=dict(dke=dke, ke0=ke0, **work)))
-    out.append(Result("oscillation", "CSF work over T/4 / kinetic energy's change (reported; "
-                      "goal 1)", work["csf"] / dke if dke else math.nan, 1.0, math.inf,
-                      goal=0.1, note=note))
+    # and a conservative CSF does all of that work less the physical dissipation (reported).
+    # Measured on a relaxed drop: from the lattice start the kinetic energy rises to 1.5-1.9
+    # KE_0 by t = 0.18 while the surface layer settles (every curvature form), and the CSF's
+    # share of the change reads 0.47 at the defaults, 0.97 from the relaxed start
+    # (docs/validation.md, 2026-12-22, tenth session)
+    relaxed: dict[str, list[float]] = {}
+    tr, _, _ = series(sigma, resolution, T / 4 + 0.05, budget=relaxed, relax=RELAX,
+                      **overrides)
+    dke_r, work_r = energy_budget(tr, relaxed, T / 4)
+    note_r = ", ".join(f"W_{k} {v:+.3g}" for k, v in work_r.items()) + \
+        f"; KE {relaxed['ke'][0]:.3g}"
+    out.append(Result("oscillation", "CSF work over T/4 / kinetic energy's change, from a "
+                      f"relaxed drop (t = {RELAX:g}, damped) (reported; goal 1)",
+                      work_r["csf"] / dke_r if dke_r else math.nan, 1.0, math.inf,
+                      goal=0.1, note=note_r, extra=dict(dke=dke_r, **work_r)))
     if control:
         ts0, a0, _sim0 = series(0.0, resolution, min(periods, 1.6) * T, **overrides)
         later = ts0 > 0.1 * T
