@@ -55,3 +55,12 @@ def nearest_distance(points: np.ndarray, targets: np.ndarray, box) -> np.ndarray
         rel -= L * np.round(rel / L)
         out[k:k + 2000] = np.sqrt((rel**2).sum(-1).min(1))
     return out
+
+
+def damped_relaxation(sim, until: float, sample: float) -> None:
+    """Run ``sim`` to ``until``, halving every velocity each ``sample``: the damped start of the
+    Laplace check and of the oscillation check's relaxed drop (the drop settles to its static
+    equilibrium, which velocity damping cannot move)."""
+    for t in np.arange(sim.t + sample, until + 1e-9, sample):
+        sim.run(t)
+        sim.state.scale_velocity(0.5)

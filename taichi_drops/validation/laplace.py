@@ -25,7 +25,7 @@ from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result
-from .common import pressure_jump
+from .common import damped_relaxation, pressure_jump
 
 R = 0.5
 
@@ -37,9 +37,7 @@ def measure(sigma: float, resolution: int, t_end: float = 6.0, t_avg: float = 2.
                       t_end=t_end, **overrides)
     sim = Simulation(cfg)
     box = lattice_box(cfg)
-    for ts in np.arange(sample, min(damp_until, t_avg) + 1e-9, sample):
-        sim.run(ts)
-        sim.state.scale_velocity(0.5)  # damped start: see the module docstring
+    damped_relaxation(sim, min(damp_until, t_avg), sample)  # see the module docstring
     jumps, umax, urms = [], [], []
     for ts in np.arange(t_avg, t_end + 1e-9, sample):
         sim.run(ts)

@@ -17,7 +17,7 @@ from ..initial import lattice_box
 from ..simulation import Simulation
 from ..state import LIQUID
 from . import Result, check
-from .common import anisotropy, liquid_centroid, radial
+from .common import anisotropy, damped_relaxation, liquid_centroid, radial
 
 R = 0.5
 RELAX = 1.5  # the damped relaxation before the mode-2 velocity of the energy row (as Laplace's)
@@ -45,9 +45,7 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
     sim = Simulation(cfg)
     box = lattice_box(cfg)
     if relax > 0:
-        for t in np.arange(sample, relax + 1e-9, sample):
-            sim.run(t)
-            sim.state.scale_velocity(0.5)
+        damped_relaxation(sim, relax, sample)
         s = sim.snapshot()
         liq = s["phase"] == LIQUID
         rel, _ = radial(s, box, liquid_centroid(s, box))
@@ -63,9 +61,8 @@ def series(sigma: float, resolution: int, t_end: float, amplitude: float = 0.1,
         sim.run(t0 + t)
         a.append(anisotropy(sim.snapshot(("x", "phase", "m")), box))
         if budget is not None:
-            tot = sim.totals()
             w = {k: v - w0[k] for k, v in sim.solver.works().items()}
-            for k, v in dict(ke=tot["ke"], area=tot["area_liquid"], **w).items():
+            for k, v in dict(ke=sim.totals()["ke"], **w).items():
                 budget.setdefault(k, []).append(v)
     return ts, np.array(a), sim
 
@@ -74,9 +71,10 @@ def energy_budget(ts: np.ndarray, budget: dict[str, list[float]], t_end: float
                   ) -> tuple[float, dict[str, float]]:
     """The kinetic energy's change over [0, t_end] and the work of each force over it (the
     differences of the cumulative works; the first sample precedes any step). Until
-    2026-12-22 the work was the trapezoid of the powers sampled every 0.02, and that missed
-    the kinetic energy's change by 5-14 % of KE_0 from sampling alone: the CSF's power
-    fluctuates from one outer step to the next by 8-20 times its mean."""
+    2026-12-22 the work was the trapezoid of the powers taken at an outer step's start and
+    sampled every 0.02; that missed the kinetic energy's change by 5 % (14 % with
+    csf_curvature = pair) of KE_0, because within an outer step the velocity moves with the
+    pressure pass, which a step-start power does not see."""
     s = np.nonzero(ts <= t_end + 1e-9)[0]
     k0, k1 = int(s[0]), int(s[-1])
     ke = np.asarray(budget["ke"])
